@@ -1,0 +1,247 @@
+"""Read and write sequences as rosbag2 (sqlite3, mcap) or ROS 1 bags, through rosbags."""
+
+import shutil
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from itertools import chain
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+from scipy.spatial.transform import Rotation
+
+from lidartune_ros import pointcloud
+from lidartune_ros.errors import SequenceError
+from lidartune_ros.sequence import Sequence, gt_at_scans
+from lidartune_ros.trajectory import Trajectory, read_kitti, read_tum
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+CLOUD_TYPE = 'sensor_msgs/msg/PointCloud2'
+ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
+POSE_TYPES = (ODOMETRY_TYPE, 'geometry_msgs/msg/PoseStamped',
+              'geometry_msgs/msg/PoseWithCovarianceStamped')
+STORAGES = {'sqlite3': StoragePlugin.SQLITE3, 'mcap': StoragePlugin.MCAP}
+
+
+@dataclass(frozen=True)
+class GroundTruthSource:
+    """Where ground truth comes from: a bag topic, or a file (``tum`` or ``kitti``)."""
+
+    topic: str | None = None
+    file: Path | None = None
+    format: str = 'tum'
+    times: Path | None = None  # KITTI times.txt
+
+
+def stamp_ns(header: Any) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def _pose_matrix(pose: Any) -> np.ndarray:
+    out = np.eye(4)
+    q = pose.orientation
+    out[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
+    out[:3, 3] = pose.position.x, pose.position.y, pose.position.z
+    return out
+
+
+def _open(path: Path) -> AnyReader:
+    if not path.exists():
+        raise SequenceError(f'{path}: no such bag')
+    try:
+        reader = AnyReader([path], default_typestore=TYPESTORE)
+        reader.open()
+    except AnyReaderError as err:
+        raise SequenceError(f'{path}: cannot open bag: {err}') from None
+    except Exception as err:  # noqa: BLE001 - sqlite/mcap/yaml errors of damaged bags
+        raise SequenceError(f'{path}: damaged bag: {type(err).__name__}: {err}') from None
+    return reader
+
+
+def _connections(reader: AnyReader, path: Path, topic: str, types: Iterable[str]) -> list:
+    types = tuple(types)
+    conns = [c for c in reader.connections if c.topic == topic]
+    if not conns:
+        topics = ', '.join(sorted({c.topic for c in reader.connections})) or 'none'
+        raise SequenceError(f'{path}: no topic {topic!r} in bag (topics: {topics})')
+    if conns[0].msgtype not in types:
+        raise SequenceError(f'{path}: topic {topic!r} has type {conns[0].msgtype}, '
+                            f'expected {" or ".join(types)}')
+    return conns
+
+
+def _messages(reader: AnyReader, path: Path, conns: list) -> Iterator[Any]:
+    try:
+        for conn, _, raw in reader.messages(connections=conns):
+            yield reader.deserialize(raw, conn.msgtype)
+    except Exception as err:  # noqa: BLE001 - truncated storage surfaces here
+        raise SequenceError(f'{path}: damaged bag: {type(err).__name__}: {err}') from None
+
+
+def read_sequence(path: Path | str, cloud_topic: str = '/points',
+                  ground_truth: GroundTruthSource | None = None,
+                  name: str | None = None) -> Sequence:
+    """Read all scans of ``cloud_topic`` (stamped by their headers) and their ground truth."""
+    path = Path(path)
+    name = name or path.name
+    reader = _open(path)
+    try:
+        stamps, clouds, frame_id = [], [], 'lidar'
+        for msg in _messages(reader, path, _connections(reader, path, cloud_topic, [CLOUD_TYPE])):
+            stamps.append(stamp_ns(msg.header))
+            clouds.append(pointcloud.cloud_to_array(msg))
+            frame_id = msg.header.frame_id or frame_id
+        if not clouds:
+            raise SequenceError(f'{path}: topic {cloud_topic!r} has no messages')
+        empty = next((i for i, c in enumerate(clouds) if len(c) == 0), None)
+        if empty is not None:
+            raise SequenceError(f'{path}: scan {empty} on {cloud_topic!r} has no valid points')
+        stamps_ns = np.array(stamps, dtype=np.int64)
+        if np.any(np.diff(stamps_ns) <= 0):
+            bad = int(np.argmax(np.diff(stamps_ns) <= 0)) + 1
+            raise SequenceError(f'{path}: scan stamps on {cloud_topic!r} are not increasing '
+                                f'at scan {bad}')
+        gt = None
+        if ground_truth is not None and ground_truth.topic:
+            gt = _read_gt_topic(reader, path, ground_truth.topic)
+    finally:
+        reader.close()
+    if ground_truth is not None and ground_truth.file:
+        gt = read_gt_file(ground_truth)
+    if gt is not None:
+        gt = gt_at_scans(f'{path}', gt, stamps_ns)
+    return Sequence(name, stamps_ns, tuple(clouds), frame_id, gt)
+
+
+def read_gt_file(source: GroundTruthSource) -> Trajectory:
+    """Read a TUM or KITTI ground-truth file."""
+    if source.format == 'tum':
+        return read_tum(source.file)
+    if source.format == 'kitti':
+        return read_kitti(source.file, source.times)
+    raise SequenceError(f'ground_truth.format must be tum or kitti, but got {source.format!r}')
+
+
+def read_trajectory(path: Path | str, topic: str) -> Trajectory:
+    """Read poses (Odometry or PoseStamped) on ``topic`` of a bag as a trajectory."""
+    path = Path(path)
+    reader = _open(path)
+    try:
+        return _read_gt_topic(reader, path, topic)
+    finally:
+        reader.close()
+
+
+def _read_gt_topic(reader: AnyReader, path: Path, topic: str) -> Trajectory:
+    stamps, poses = [], []
+    for msg in _messages(reader, path, _connections(reader, path, topic, POSE_TYPES)):
+        pose = msg.pose.pose if hasattr(msg.pose, 'pose') else msg.pose
+        stamps.append(stamp_ns(msg.header))
+        poses.append(_pose_matrix(pose))
+    if not poses:
+        raise SequenceError(f'{path}: ground-truth topic {topic!r} has no messages')
+    return Trajectory(np.array(stamps, dtype=np.int64), np.array(poses))
+
+
+def cloud_message(points: np.ndarray, stamp: int, frame_id: str, msgs: Any) -> Any:
+    """A PointCloud2 (of the ``msgs`` namespace: rosbags types) holding ``points``."""
+    fields = [msgs.PointField(name=n, offset=o, datatype=d, count=c)
+              for n, o, d, c in pointcloud.point_fields(points.dtype)]
+    step = points.dtype.itemsize
+    return msgs.PointCloud2(
+        header=_header(stamp, frame_id, msgs), height=1, width=len(points), fields=fields,
+        is_bigendian=pointcloud.is_bigendian(points.dtype), point_step=step,
+        row_step=step * len(points),
+        data=np.frombuffer(np.ascontiguousarray(points).tobytes(), dtype=np.uint8),
+        is_dense=True)
+
+
+def odometry_message(pose: np.ndarray, stamp: int, frame_id: str, child: str, msgs: Any) -> Any:
+    """A nav_msgs/Odometry of the pose ``pose``."""
+    qx, qy, qz, qw = Rotation.from_matrix(pose[:3, :3]).as_quat()
+    p = msgs.Pose(position=msgs.Point(x=pose[0, 3], y=pose[1, 3], z=pose[2, 3]),
+                  orientation=msgs.Quaternion(x=qx, y=qy, z=qz, w=qw))
+    twist = msgs.Twist(linear=msgs.Vector3(x=0.0, y=0.0, z=0.0),
+                       angular=msgs.Vector3(x=0.0, y=0.0, z=0.0))
+    return msgs.Odometry(
+        header=_header(stamp, frame_id, msgs), child_frame_id=child,
+        pose=msgs.PoseWithCovariance(pose=p, covariance=np.zeros(36)),
+        twist=msgs.TwistWithCovariance(twist=twist, covariance=np.zeros(36)))
+
+
+def _header(stamp: int, frame_id: str, msgs: Any) -> Any:
+    sec, nanosec = divmod(int(stamp), 1_000_000_000)
+    return msgs.Header(stamp=msgs.Time(sec=sec, nanosec=nanosec), frame_id=frame_id)
+
+
+class _RosbagsTypes:
+    """Message classes of the rosbags typestore, by short name."""
+
+    def __getattr__(self, name: str) -> Any:
+        for package in ('sensor_msgs', 'nav_msgs', 'geometry_msgs', 'std_msgs',
+                        'builtin_interfaces'):
+            key = f'{package}/msg/{name}'
+            if key in TYPESTORE.types:
+                return TYPESTORE.types[key]
+        raise AttributeError(name)
+
+
+ROSBAGS_MSGS = _RosbagsTypes()
+
+
+def write_sequence(path: Path | str, seq: Sequence, *, cloud_topic: str = '/points',
+                   gt_topic: str = '/ground_truth', storage: str = 'sqlite3',
+                   carry_from: Path | str | None = None, world_frame: str = 'map') -> Path:
+    """Write ``seq`` as a rosbag2; other topics of bag ``carry_from`` are copied over.
+
+    Writes into a temporary sibling directory and renames it, so a failure leaves nothing.
+    """
+    path = Path(path)
+    if storage not in STORAGES:
+        raise SequenceError(f'storage must be one of {", ".join(STORAGES)}, but got {storage!r}')
+    if path.exists():
+        raise SequenceError(f'{path}: already exists; refusing to overwrite a bag')
+    tmp = path.with_name(f'.{path.name}.partial')
+    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        with Writer(tmp, version=9, storage_plugin=STORAGES[storage]) as writer:
+            records = _sequence_records(writer, seq, cloud_topic, gt_topic, world_frame)
+            if carry_from is not None:
+                records = chain(records, _carried_records(writer, Path(carry_from),
+                                                          {cloud_topic, gt_topic}))
+            for conn, ts, data in records:
+                writer.write(conn, ts, data)
+        tmp.rename(path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return path
+
+
+def _sequence_records(writer: Writer, seq: Sequence, cloud_topic: str, gt_topic: str,
+                      world_frame: str) -> Iterator[tuple]:
+    conn = writer.add_connection(cloud_topic, CLOUD_TYPE, typestore=TYPESTORE)
+    for stamp, cloud in zip(seq.stamps_ns, seq.clouds):
+        msg = cloud_message(cloud, int(stamp), seq.frame_id, ROSBAGS_MSGS)
+        yield conn, int(stamp), TYPESTORE.serialize_cdr(msg, CLOUD_TYPE)
+    if seq.gt is not None:
+        gconn = writer.add_connection(gt_topic, ODOMETRY_TYPE, typestore=TYPESTORE)
+        for stamp, pose in zip(seq.gt.stamps_ns, seq.gt.poses):
+            msg = odometry_message(pose, int(stamp), world_frame, seq.frame_id, ROSBAGS_MSGS)
+            yield gconn, int(stamp), TYPESTORE.serialize_cdr(msg, ODOMETRY_TYPE)
+
+
+def _carried_records(writer: Writer, source: Path, skip: set[str]) -> Iterator[tuple]:
+    reader = _open(source)
+    try:
+        conns = [c for c in reader.connections if c.topic not in skip]
+        out = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data,
+                                           rihs01=c.digest, typestore=TYPESTORE)
+               for c in conns}
+        for conn, ts, raw in reader.messages(connections=conns):
+            yield out[conn.id], ts, bytes(raw)
+    finally:
+        reader.close()

@@ -1,0 +1,46 @@
+"""ROS 2 environment that keeps all DDS traffic on loopback.
+
+Every process this package starts, and every node it runs in-process, uses
+:func:`ros_environment`: Fast DDS with the shipped loopback profile (UDP on 127.0.0.1,
+64 MB shared memory, no built-in transports), localhost-only discovery and an explicit
+``ROS_DOMAIN_ID``.
+"""
+
+import os
+from collections.abc import Mapping
+
+from lidartune_ros.share import config_file
+
+PROFILE_NAME = 'fastdds_loopback.xml'
+# Domain ids whose ports are valid on Linux (0..101, see ROS 2 docs on domain ids).
+MAX_DOMAIN_ID = 101
+
+
+def ros_environment(domain_id: int | None = None,
+                    base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """Return ``base`` (default: ``os.environ``) plus the loopback ROS settings."""
+    env = dict(os.environ if base is None else base)
+    env['RMW_IMPLEMENTATION'] = 'rmw_fastrtps_cpp'
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(config_file(PROFILE_NAME))
+    env['FASTDDS_DEFAULT_PROFILES_FILE'] = env['FASTRTPS_DEFAULT_PROFILES_FILE']
+    env.pop('ROS_STATIC_PEERS', None)
+    if domain_id is not None:
+        if not 0 <= domain_id <= MAX_DOMAIN_ID:
+            raise ValueError(f'ROS_DOMAIN_ID must be in 0..{MAX_DOMAIN_ID}, but got {domain_id=}.')
+        env['ROS_DOMAIN_ID'] = str(domain_id)
+    env.setdefault('ROS_DOMAIN_ID', '0')
+    return env
+
+
+def apply_ros_environment(domain_id: int | None = None) -> None:
+    """Apply :func:`ros_environment` to this process; call before ``rclpy.init``."""
+    os.environ.update(ros_environment(domain_id))
+
+
+def is_loopback_environment(env: Mapping[str, str]) -> bool:
+    """Tell whether ``env`` carries the loopback settings."""
+    profile = env.get('FASTRTPS_DEFAULT_PROFILES_FILE', '')
+    return (env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'
+            and profile.endswith(PROFILE_NAME) and os.path.isfile(profile)
+            and 'ROS_DOMAIN_ID' in env)

@@ -1,0 +1,54 @@
+"""A LiDAR sequence: stamped structured point clouds plus optional ground truth."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lidartune_ros.errors import SequenceError
+from lidartune_ros.trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class Sequence:
+    """Scans ``clouds[i]`` (structured arrays) at ``stamps_ns[i]``; ``gt`` at the same stamps."""
+
+    name: str
+    stamps_ns: np.ndarray
+    clouds: tuple[np.ndarray, ...]
+    frame_id: str = 'lidar'
+    gt: Trajectory | None = None
+
+    def __post_init__(self) -> None:
+        stamps = np.asarray(self.stamps_ns, dtype=np.int64)
+        object.__setattr__(self, 'stamps_ns', stamps)
+        object.__setattr__(self, 'clouds', tuple(self.clouds))
+        if len(stamps) != len(self.clouds):
+            raise SequenceError(f'{self.name}: {len(stamps)} stamps for {len(self.clouds)} clouds')
+        if len(stamps) == 0:
+            raise SequenceError(f'{self.name}: no scans')
+        if np.any(np.diff(stamps) <= 0):
+            bad = int(np.argmax(np.diff(stamps) <= 0)) + 1
+            raise SequenceError(f'{self.name}: scan stamps are not increasing at scan {bad}')
+        if self.gt is not None and not np.array_equal(self.gt.stamps_ns, stamps):
+            raise SequenceError(f'{self.name}: ground truth is not stamped like the scans')
+
+    def __len__(self) -> int:
+        return len(self.stamps_ns)
+
+    @property
+    def n_points(self) -> int:
+        return sum(len(c) for c in self.clouds)
+
+
+def gt_at_scans(name: str, gt: Trajectory, stamps_ns: np.ndarray,
+                tolerance_ns: int = 50_000_000) -> Trajectory:
+    """Ground truth interpolated to the scan stamps; raise if it does not cover them."""
+    gt.check(f'{name}: ground truth')
+    first, last = int(stamps_ns[0]), int(stamps_ns[-1])
+    if first < gt.stamps_ns[0] - tolerance_ns or last > gt.stamps_ns[-1] + tolerance_ns:
+        raise SequenceError(
+            f'{name}: ground truth covers {gt.stamps_ns[0] * 1e-9:.3f}..'
+            f'{gt.stamps_ns[-1] * 1e-9:.3f} s but the scans span '
+            f'{first * 1e-9:.3f}..{last * 1e-9:.3f} s')
+    clipped = np.clip(stamps_ns, gt.stamps_ns[0], gt.stamps_ns[-1])
+    return Trajectory(stamps_ns, gt.interpolate(clipped).poses)

@@ -1,0 +1,62 @@
+"""Planar vehicle paths (x, y, yaw over time): generated, or from KITTI ground truth."""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lidartune_ros.trajectory import read_kitti
+
+# KITTI odometry calibration Tr (velodyne -> left camera), sequence 00.
+KITTI_TR = np.array([
+    [4.276802385584e-04, -9.999672484946e-01, -8.084491683471e-03, -1.198459927713e-02],
+    [-7.210626507497e-03, 8.081198471645e-03, -9.999413164504e-01, -5.403984729748e-02],
+    [9.999738645903e-01, 4.859485810390e-04, -7.206933692422e-03, -2.921968648686e-01],
+    [0.0, 0.0, 0.0, 1.0]])
+
+
+@dataclass(frozen=True)
+class PlanarPath:
+    """Vehicle position (m) and unwrapped yaw (rad) at ``times_s``."""
+
+    times_s: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return (np.interp(t, self.times_s, self.x), np.interp(t, self.times_s, self.y),
+                np.interp(t, self.times_s, self.yaw))
+
+    @property
+    def xy(self) -> np.ndarray:
+        return np.column_stack([self.x, self.y])
+
+
+def car_path(duration_s: float, speed: float, rng: np.random.Generator,
+             turn_rate: float = 0.12, dt: float = 0.01) -> PlanarPath:
+    """A smooth car-like path: constant-ish speed, yaw rate a sum of random sinusoids."""
+    t = np.arange(0.0, duration_s + 1.0, dt)
+    freq = rng.uniform(0.02, 0.12, 3)
+    phase = rng.uniform(0, 2 * np.pi, 3)
+    amp = rng.uniform(0.3, 1.0, 3) * turn_rate / 3
+    yaw_rate = (amp[:, None] * np.sin(2 * np.pi * freq[:, None] * t + phase[:, None])).sum(0)
+    yaw = np.cumsum(yaw_rate) * dt
+    v = speed * (1.0 + 0.1 * np.sin(2 * np.pi * rng.uniform(0.02, 0.05) * t))
+    x = np.cumsum(v * np.cos(yaw)) * dt
+    y = np.cumsum(v * np.sin(yaw)) * dt
+    return PlanarPath(t, x - x[0], y - y[0], yaw - yaw[0])
+
+
+def kitti_path(poses_file: Path | str, start: int, n_frames: int,
+               period_s: float = 0.1) -> PlanarPath:
+    """The LiDAR's planar motion along KITTI camera poses (frames ``start`` .. + n_frames)."""
+    cam = read_kitti(poses_file).poses
+    if start < 0 or start >= len(cam) - 1:
+        raise ValueError(f'--start {start} is outside the {len(cam)} poses of {poses_file}')
+    cam = cam[start:start + n_frames + 1]
+    velo = np.linalg.inv(KITTI_TR) @ cam @ KITTI_TR
+    velo = np.linalg.inv(velo[0]) @ velo
+    yaw = np.unwrap(np.arctan2(velo[:, 1, 0], velo[:, 0, 0]))
+    times = np.arange(len(velo)) * period_s
+    return PlanarPath(times, velo[:, 0, 3], velo[:, 1, 3], yaw)

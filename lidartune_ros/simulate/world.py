@@ -1,0 +1,210 @@
+"""Procedural worlds: a terrain height field plus vertical prisms (cylinders and boxes)."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+SCENES = ('urban', 'forest', 'highway', 'corridor')
+CIRCLE, BOX = 0, 1
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """Ground height: a sloped plane plus plane waves ``sum a_i*sin(k_i . (x, y) + phase_i)``."""
+
+    slope_x: float = 0.0
+    slope_y: float = 0.0
+    waves: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # a, kx, ky, phase
+
+    @classmethod
+    def rough(cls, rng: np.random.Generator, slope: float, octaves: list[tuple[float, float]],
+              per_octave: int = 3) -> 'Terrain':
+        """Random terrain; ``octaves`` are (amplitude m, wavelength m) pairs."""
+        rows = []
+        for amplitude, wavelength in octaves:
+            angle = rng.uniform(0, np.pi, per_octave)
+            k = 2 * np.pi / wavelength * rng.uniform(0.8, 1.25, per_octave)
+            rows.append(np.column_stack([np.full(per_octave, amplitude / np.sqrt(per_octave)),
+                                         k * np.cos(angle), k * np.sin(angle),
+                                         rng.uniform(0, 2 * np.pi, per_octave)]))
+        return cls(rng.uniform(-slope, slope), rng.uniform(-slope, slope),
+                   np.concatenate(rows) if rows else np.zeros((0, 4)))
+
+    def height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        h = self.slope_x * x + self.slope_y * y
+        for a, kx, ky, phase in self.waves:
+            h = h + a * np.sin(kx * x + ky * y + phase)
+        return h
+
+    def slope_along(self, x: np.ndarray, y: np.ndarray, ux: np.ndarray,
+                    uy: np.ndarray) -> np.ndarray:
+        """Directional derivative of the height along (ux, uy)."""
+        d = self.slope_x * ux + self.slope_y * uy
+        for a, kx, ky, phase in self.waves:
+            d = d + a * np.cos(kx * x + ky * y + phase) * (kx * ux + ky * uy)
+        return d
+
+
+@dataclass(frozen=True)
+class World:
+    """Terrain plus prisms: footprint (circle radius ``a`` or box half sizes ``a``, ``b``
+    rotated by ``yaw``) extruded from ``zmin`` to ``zmax``."""
+
+    terrain: Terrain
+    kind: np.ndarray
+    cx: np.ndarray
+    cy: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    yaw: np.ndarray
+    zmin: np.ndarray
+    zmax: np.ndarray
+    intensity: np.ndarray
+    ground_intensity: float = 0.15
+
+    def __len__(self) -> int:
+        return len(self.kind)
+
+    def near(self, x: float, y: float, radius: float) -> 'World':
+        """The prisms whose footprint comes within ``radius`` of (x, y)."""
+        reach = np.hypot(self.a, self.b) + radius
+        keep = np.hypot(self.cx - x, self.cy - y) <= reach
+        return World(self.terrain, *(getattr(self, f)[keep] for f in
+                                     ('kind', 'cx', 'cy', 'a', 'b', 'yaw', 'zmin', 'zmax',
+                                      'intensity')), self.ground_intensity)
+
+
+class _Prisms:
+    """Accumulates prisms placed relative to the path."""
+
+    def __init__(self, terrain: Terrain) -> None:
+        self.terrain = terrain
+        self.rows: list[np.ndarray] = []
+
+    def add(self, kind: int, x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray,
+            yaw: np.ndarray, height: np.ndarray, intensity: np.ndarray,
+            base: np.ndarray | float = 0.0) -> None:
+        x, y = np.atleast_1d(x), np.atleast_1d(y)
+        ground = self.terrain.height(x, y)
+        n = len(x)
+        base = np.broadcast_to(base, (n,))
+        zmin = ground + np.where(base > 0, base, -0.5)  # grounded prisms reach below the ground
+        cols = [np.full(n, kind, float), x, y, *(np.broadcast_to(v, (n,)) for v in (a, b, yaw)),
+                zmin, ground + base + height, np.broadcast_to(intensity, (n,))]
+        self.rows.append(np.column_stack(cols))
+
+    def world(self) -> World:
+        data = np.concatenate(self.rows) if self.rows else np.zeros((0, 9))
+        return World(self.terrain, data[:, 0].astype(int), *(data[:, i] for i in range(1, 9)))
+
+
+def _frames_along(path_xy: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points every ``spacing`` m along the path and their unit tangents."""
+    seg = np.linalg.norm(np.diff(path_xy, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    q = np.arange(0.0, s[-1] + 1e-9, spacing)
+    pts = np.column_stack([np.interp(q, s, path_xy[:, 0]), np.interp(q, s, path_xy[:, 1])])
+    tangent = np.gradient(pts, axis=0) if len(pts) > 1 else np.array([[1.0, 0.0]])
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
+    return pts, tangent
+
+
+def _beside(pts: np.ndarray, tangent: np.ndarray, lateral: np.ndarray,
+            along: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    xy = pts + normal * lateral[:, None] + tangent * np.asarray(along)[..., None]
+    return xy[:, 0], xy[:, 1], np.arctan2(tangent[:, 1], tangent[:, 0])
+
+
+def make_world(scene: str, path_xy: np.ndarray, rng: np.random.Generator) -> World:
+    """Generate the ``scene`` world along ``path_xy`` (N x 2, metres), 30 m past both ends."""
+    if scene not in SCENES:
+        raise ValueError(f'scene must be one of {", ".join(SCENES)}, but got {scene!r}')
+    if len(path_xy) > 1:
+        before = path_xy[0] - 30.0 * _unit(path_xy[1] - path_xy[0])
+        after = path_xy[-1] + 30.0 * _unit(path_xy[-1] - path_xy[-2])
+        path_xy = np.vstack([before, path_xy, after])
+    return {'urban': _urban, 'forest': _forest, 'highway': _highway,
+            'corridor': _corridor}[scene](path_xy, rng)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / max(float(np.linalg.norm(v)), 1e-9)
+
+
+def _side(rng: np.random.Generator, n: int) -> np.ndarray:
+    return rng.choice([-1.0, 1.0], n)
+
+
+def _urban(path_xy: np.ndarray, rng: np.random.Generator) -> World:
+    prisms = _Prisms(Terrain.rough(rng, 0.02, [(0.12, 18.0), (0.04, 4.0), (0.015, 1.2)]))
+    pts, tan = _frames_along(path_xy, 14.0)
+    n = len(pts)
+    for side in (-1.0, 1.0):  # building rows with gaps
+        keep = rng.random(n) > 0.2
+        lat = side * rng.uniform(11.0, 16.0, n)
+        depth = rng.uniform(6.0, 12.0, n)
+        x, y, yaw = _beside(pts, tan, lat + side * depth)
+        prisms.add(BOX, x[keep], y[keep], rng.uniform(4.0, 7.5, n)[keep], depth[keep],
+                   yaw[keep], rng.uniform(6.0, 25.0, n)[keep], rng.uniform(0.3, 0.6, n)[keep])
+    pts, tan = _frames_along(path_xy, 19.0)  # poles
+    n = len(pts)
+    x, y, _ = _beside(pts, tan, _side(rng, n) * rng.uniform(5.5, 7.0, n))
+    prisms.add(CIRCLE, x, y, rng.uniform(0.12, 0.25, n), 0.0, 0.0, rng.uniform(4.0, 8.0, n), 0.8)
+    pts, tan = _frames_along(path_xy, 9.0)  # parked cars
+    keep = rng.random(len(pts)) < 0.45
+    pts, tan = pts[keep], tan[keep]
+    n = len(pts)
+    x, y, yaw = _beside(pts, tan, _side(rng, n) * rng.uniform(3.5, 4.5, n))
+    prisms.add(BOX, x, y, 2.2, 0.9, yaw + rng.normal(0, 0.05, n), 1.5, rng.uniform(0.2, 0.9, n))
+    return prisms.world()
+
+
+def _forest(path_xy: np.ndarray, rng: np.random.Generator) -> World:
+    prisms = _Prisms(Terrain.rough(rng, 0.03, [(0.8, 30.0), (0.2, 6.0), (0.06, 1.5)]))
+    pts, tan = _frames_along(path_xy, 2.5)
+    n = len(pts)
+    lat = _side(rng, n) * (4.5 + rng.exponential(15.0, n))
+    x, y, _ = _beside(pts, tan, lat, rng.uniform(-1.2, 1.2, n))
+    radius = rng.uniform(0.12, 0.45, n)
+    height = rng.uniform(6.0, 18.0, n)
+    prisms.add(CIRCLE, x, y, radius, 0.0, 0.0, height, 0.35)
+    crown = rng.random(n) < 0.5  # canopy clutter: crowns above the trunks
+    base = height[crown] * rng.uniform(0.35, 0.6, crown.sum())
+    prisms.add(CIRCLE, x[crown], y[crown], rng.uniform(1.2, 3.0, crown.sum()), 0.0, 0.0,
+               height[crown] - base, 0.25, base=base)
+    pts, tan = _frames_along(path_xy, 1.5)  # undergrowth
+    n = len(pts)
+    x, y, _ = _beside(pts, tan, _side(rng, n) * rng.uniform(3.0, 12.0, n))
+    prisms.add(CIRCLE, x, y, rng.uniform(0.2, 0.8, n), 0.0, 0.0, rng.uniform(0.3, 1.2, n), 0.2)
+    return prisms.world()
+
+
+def _highway(path_xy: np.ndarray, rng: np.random.Generator) -> World:
+    prisms = _Prisms(Terrain.rough(rng, 0.01, [(0.05, 25.0), (0.02, 3.0)]))
+    pts, tan = _frames_along(path_xy, 4.0)  # guard rails
+    for side in (-1.0, 1.0):
+        x, y, yaw = _beside(pts, tan, np.full(len(pts), side * 9.0))
+        prisms.add(BOX, x, y, 2.1, 0.1, yaw, 0.8, 0.6)
+    pts, tan = _frames_along(path_xy, 45.0)  # sparse poles and signs
+    n = len(pts)
+    x, y, _ = _beside(pts, tan, _side(rng, n) * rng.uniform(10.0, 12.0, n))
+    prisms.add(CIRCLE, x, y, 0.2, 0.0, 0.0, rng.uniform(6.0, 10.0, n), 0.8)
+    pts, tan = _frames_along(path_xy, 30.0)  # distant trees
+    n = len(pts)
+    x, y, _ = _beside(pts, tan, _side(rng, n) * rng.uniform(20.0, 45.0, n))
+    prisms.add(CIRCLE, x, y, rng.uniform(1.0, 3.0, n), 0.0, 0.0, rng.uniform(5.0, 12.0, n), 0.3)
+    return prisms.world()
+
+
+def _corridor(path_xy: np.ndarray, rng: np.random.Generator) -> World:
+    prisms = _Prisms(Terrain())
+    pts, tan = _frames_along(path_xy, 2.0)
+    for side in (-1.0, 1.0):
+        x, y, yaw = _beside(pts, tan, np.full(len(pts), side * 3.2))
+        prisms.add(BOX, x, y, 1.1, 0.15, yaw, 3.0, 0.5)
+    pts, tan = _frames_along(path_xy, 37.0)  # rare door recesses: nearly degenerate
+    n = len(pts)
+    x, y, yaw = _beside(pts, tan, _side(rng, n) * 2.9)
+    prisms.add(BOX, x, y, 0.5, 0.2, yaw, 2.2, 0.7)
+    return prisms.world()

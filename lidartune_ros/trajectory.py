@@ -1,0 +1,144 @@
+"""Trajectories (int nanosecond stamps + 4x4 poses), association, and TUM/KITTI files."""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from evo.core import sync
+from scipy.spatial.transform import Rotation, Slerp
+
+from lidartune_ros.errors import MetricError
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Poses ``poses[i]`` (4x4, world <- sensor) at ``stamps_ns[i]`` (int ns, increasing)."""
+
+    stamps_ns: np.ndarray
+    poses: np.ndarray
+
+    def __post_init__(self) -> None:
+        stamps = np.asarray(self.stamps_ns, dtype=np.int64)
+        poses = np.asarray(self.poses, dtype=np.float64)
+        if poses.ndim != 3 or poses.shape[1:] != (4, 4) or len(poses) != len(stamps):
+            raise MetricError(f'trajectory needs N stamps and N 4x4 poses, '
+                              f'got {stamps.shape} and {poses.shape}')
+        object.__setattr__(self, 'stamps_ns', stamps)
+        object.__setattr__(self, 'poses', poses)
+
+    def __len__(self) -> int:
+        return len(self.stamps_ns)
+
+    @property
+    def positions(self) -> np.ndarray:
+        return self.poses[:, :3, 3]
+
+    def check(self, what: str = 'trajectory') -> 'Trajectory':
+        """Raise MetricError unless non-empty, strictly increasing and finite."""
+        if len(self) == 0:
+            raise MetricError(f'{what} is empty')
+        if np.any(np.diff(self.stamps_ns) <= 0):
+            bad = int(np.argmax(np.diff(self.stamps_ns) <= 0)) + 1
+            raise MetricError(f'{what} stamps are not increasing at pose {bad}')
+        if not np.isfinite(self.poses).all():
+            bad = int(np.argmax(~np.isfinite(self.poses).reshape(len(self), -1).all(axis=1)))
+            raise MetricError(f'{what} has a non-finite pose at index {bad}')
+        return self
+
+    def relative_to_first(self) -> 'Trajectory':
+        """The same motion expressed in the frame of the first pose."""
+        return Trajectory(self.stamps_ns, np.linalg.inv(self.poses[0]) @ self.poses)
+
+    def interpolate(self, stamps_ns: np.ndarray) -> 'Trajectory':
+        """Poses at ``stamps_ns`` (inside the covered time span): lerp + slerp."""
+        stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
+        t = (self.stamps_ns - self.stamps_ns[0]).astype(np.float64)
+        q = (stamps_ns - self.stamps_ns[0]).astype(np.float64)
+        out = np.tile(np.eye(4), (len(q), 1, 1))
+        if len(self) == 1:
+            out[:] = self.poses[0]
+            return Trajectory(stamps_ns, out)
+        rot = Slerp(t, Rotation.from_matrix(self.poses[:, :3, :3]))(q)
+        out[:, :3, :3] = rot.as_matrix()
+        for axis in range(3):
+            out[:, axis, 3] = np.interp(q, t, self.poses[:, axis, 3])
+        return Trajectory(stamps_ns, out)
+
+
+@dataclass(frozen=True)
+class Association:
+    """Index pairs of matched poses, plus what could not be matched."""
+
+    ref_index: np.ndarray
+    est_index: np.ndarray
+    n_missing: int     # reference poses with no estimate
+    n_unmatched: int   # estimates with no reference pose
+
+
+def associate(ref: Trajectory, est: Trajectory, max_diff_ns: int = 1_000_000) -> Association:
+    """Match reference and estimated poses by stamp (evo's sync) within ``max_diff_ns``."""
+    if len(est) == 0 or len(ref) == 0:
+        return Association(np.zeros(0, int), np.zeros(0, int), len(ref), len(est))
+    t0 = min(ref.stamps_ns[0], est.stamps_ns[0])
+    ref_i, est_i = sync.matching_time_indices((ref.stamps_ns - t0) * 1e-9,
+                                              (est.stamps_ns - t0) * 1e-9,
+                                              max_diff=max_diff_ns * 1e-9)
+    ref_i, est_i = np.asarray(ref_i, dtype=int), np.asarray(est_i, dtype=int)
+    return Association(ref_i, est_i, len(ref) - len(ref_i), len(est) - len(est_i))
+
+
+def read_tum(path: Path | str) -> Trajectory:
+    """Read ``stamp_s x y z qx qy qz qw`` lines."""
+    data = _load_rows(path, 8)
+    poses = np.tile(np.eye(4), (len(data), 1, 1))
+    poses[:, :3, :3] = Rotation.from_quat(data[:, 4:8]).as_matrix()
+    poses[:, :3, 3] = data[:, 1:4]
+    stamps = np.round(data[:, 0] * 1e9).astype(np.int64)
+    return Trajectory(stamps, poses)
+
+
+def write_tum(path: Path | str, traj: Trajectory) -> None:
+    """Write a TUM file (stamps in seconds, nanosecond precision)."""
+    quat = Rotation.from_matrix(traj.poses[:, :3, :3]).as_quat()
+    with open(path, 'w') as out:
+        for stamp, pos, q in zip(traj.stamps_ns, traj.positions, quat):
+            sec, nsec = divmod(int(stamp), 1_000_000_000)
+            out.write(f'{sec}.{nsec:09d} ' + ' '.join(f'{v:.9g}' for v in (*pos, *q)) + '\n')
+
+
+def read_kitti(path: Path | str, times: Path | str | None = None,
+               period_ns: int = 100_000_000) -> Trajectory:
+    """Read KITTI poses (12 numbers a line), stamped by a times file or at ``period_ns``."""
+    data = _load_rows(path, 12)
+    poses = np.tile(np.eye(4), (len(data), 1, 1))
+    poses[:, :3, :] = data.reshape(-1, 3, 4)
+    if times is None:
+        stamps = np.arange(len(data), dtype=np.int64) * period_ns
+    else:
+        stamps = np.round(_load_rows(times, 1)[:, 0] * 1e9).astype(np.int64)
+        if len(stamps) != len(poses):
+            raise MetricError(f'{times}: {len(stamps)} times for {len(poses)} poses in {path}')
+    return Trajectory(stamps, poses)
+
+
+def write_kitti(path: Path | str, traj: Trajectory) -> None:
+    """Write KITTI poses (3x4 row-major a line)."""
+    np.savetxt(path, traj.poses[:, :3, :].reshape(len(traj), 12), fmt='%.9g')
+
+
+def _load_rows(path: Path | str, n_cols: int) -> np.ndarray:
+    path = Path(path)
+    try:
+        rows = [line.split() for line in path.read_text().splitlines()
+                if line.strip() and not line.lstrip().startswith('#')]
+    except OSError as err:
+        raise MetricError(f'{path}: {err.strerror}') from None
+    if not rows:
+        raise MetricError(f'{path}: empty trajectory file')
+    for number, row in enumerate(rows, 1):
+        if len(row) != n_cols:
+            raise MetricError(f'{path}: line {number} has {len(row)} values, expected {n_cols}')
+    try:
+        return np.array(rows, dtype=np.float64)
+    except ValueError as err:
+        raise MetricError(f'{path}: {err}') from None

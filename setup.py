@@ -1,0 +1,50 @@
+"""ament_python / pip build of lidartune_ros."""
+
+from pathlib import Path
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'lidartune_ros'
+HERE = Path(__file__).parent
+
+
+def _version() -> str:
+    for line in (HERE / PACKAGE / '__init__.py').read_text().splitlines():
+        if line.startswith('__version__'):
+            return line.split("'")[1]
+    raise RuntimeError('no __version__ in lidartune_ros/__init__.py')
+
+
+setup(
+    name=PACKAGE,
+    version=_version(),
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', sorted(str(p) for p in Path('config').glob('*.*'))),
+    ],
+    python_requires='>=3.10',
+    install_requires=[
+        'numpy>=1.24',
+        'pyyaml>=6',
+        'optuna>=4',
+        'rosbags>=0.11,<0.12',
+        'evo>=1.30',
+        'kiss-icp>=1.2',
+        'ros-jazzy-rclpy',
+        'ros-jazzy-common-interfaces',
+        'ros-jazzy-rmw-fastrtps-cpp',
+        'ros-jazzy-std-srvs',
+    ],
+    zip_safe=True,
+    description='Black-box hyper-parameter tuning of LiDAR odometry nodes',
+    license='MIT',
+    entry_points={
+        'console_scripts': [
+            'lidartune = lidartune_ros.cli:main',
+            'tuner = lidartune_ros.cli:tuner_main',
+            'kiss_icp_node = lidartune_ros.nodes.kiss_icp:main',
+        ],
+    },
+)
