@@ -204,8 +204,10 @@ def write_sequence(path: Path | str, seq: Sequence, *, cloud_topic: str = '/poin
         raise SequenceError(f'storage must be one of {", ".join(STORAGES)}, but got {storage!r}')
     if path.exists():
         raise SequenceError(f'{path}: already exists; refusing to overwrite a bag')
-    tmp = path.with_name(f'.{path.name}.partial')
-    shutil.rmtree(tmp, ignore_errors=True)
+    staging = path.with_name(f'.{path.name}.partial')
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    tmp = staging / path.name  # storage files are named after the bag directory
     try:
         with Writer(tmp, version=9, storage_plugin=STORAGES[storage]) as writer:
             records = _sequence_records(writer, seq, cloud_topic, gt_topic, world_frame)
@@ -215,9 +217,8 @@ def write_sequence(path: Path | str, seq: Sequence, *, cloud_topic: str = '/poin
             for conn, ts, data in records:
                 writer.write(conn, ts, data)
         tmp.rename(path)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     return path
 
 

@@ -39,8 +39,7 @@ def cloud_to_array(msg: Any) -> np.ndarray:
     """Return the points of ``msg`` as a flat structured array; NaN/inf xyz points dropped."""
     dtype = cloud_dtype(msg.fields, msg.point_step, bool(msg.is_bigendian))
     n_rows, width = int(msg.height), int(msg.width)
-    data = np.frombuffer(bytes(msg.data) if not isinstance(msg.data, np.ndarray) else msg.data,
-                         dtype=np.uint8)
+    data = np.frombuffer(msg.data, dtype=np.uint8)
     if data.size < n_rows * msg.row_step or msg.row_step < width * msg.point_step:
         raise SequenceError(f'point cloud data has {data.size} bytes, expected '
                             f'{n_rows} rows of {msg.row_step} bytes')

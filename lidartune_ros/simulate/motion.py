@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lidartune_ros.kitti import camera_to_lidar
 from lidartune_ros.trajectory import read_kitti
 
 # KITTI odometry calibration Tr (velodyne -> left camera), sequence 00.
@@ -55,7 +56,7 @@ def kitti_path(poses_file: Path | str, start: int, n_frames: int,
     if start < 0 or start >= len(cam) - 1:
         raise ValueError(f'--start {start} is outside the {len(cam)} poses of {poses_file}')
     cam = cam[start:start + n_frames + 1]
-    velo = np.linalg.inv(KITTI_TR) @ cam @ KITTI_TR
+    velo = camera_to_lidar(cam, KITTI_TR)
     velo = np.linalg.inv(velo[0]) @ velo
     yaw = np.unwrap(np.arctan2(velo[:, 1, 0], velo[:, 0, 0]))
     times = np.arange(len(velo)) * period_s

@@ -1,0 +1,27 @@
+# The README demo: tune the bundled KISS-ICP node on simulated VLP-16 sequences.
+# Relative paths are relative to this file's directory.
+study:
+  name: demo_kiss_vlp16
+  n_trials: 24
+  sampler: {type: tpe, seed: 0, n_startup_trials: 8}
+target:
+  node: /kiss_icp_node
+  mode: live
+  command: [lidartune, kiss-icp-node, --ros-args, -r, pointcloud_topic:=/points,
+            -p, registration.max_num_threads:=1]
+  input_topic: /points
+  odom_topic: /kiss/odometry
+parameters:
+  mapping.voxel_size: {type: float, low: 0.2, high: 2.0}
+  adaptive_threshold.initial_threshold: {type: float, low: 0.5, high: 4.0, log: true}
+  mapping.max_points_per_voxel: {type: int, low: 5, high: 40}
+  data.deskew: {type: bool}
+fixed: {data.max_range: 100.0}
+data:
+  train: [../demo_out/bags/train_urban]
+  test: [../demo_out/bags/test_urban]
+  cloud_topic: /points
+  ground_truth: {topic: /ground_truth}
+augmentation: {copies: 2, seed: 0}
+objective: {metric: kitti, lengths: [10, 20, 30, 40], aggregate: mean}
+replay: {mode: lockstep, scan_timeout_s: 5.0, max_missing_fraction: 0.1}

@@ -1,0 +1,159 @@
+"""LiDAR data augmentation (Koide et al. 2021, plus safer large perturbations).
+
+Pure functions of an ``np.random.Generator``: range noise along each ray, a random rigid
+transform per frame (cloud' = T * cloud, GT' = GT * T^-1), reversed frame order, and the
+optional point dropout, azimuth sector erasing, beam decimation and range cap.
+"""
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from lidartune_ros import pointcloud
+from lidartune_ros.errors import ConfigError
+from lidartune_ros.sequence import Sequence
+from lidartune_ros.trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class AugmentConfig:
+    """Augmentation knobs; defaults are the paper's, extras off."""
+
+    copies: int = 4
+    seed: int = 0
+    range_noise: float = 0.025       # m, sigma along the ray
+    trans_noise: float = 0.05        # m, sigma of the per-frame translation norm
+    rot_noise_deg: float = 0.25      # deg, sigma of the per-frame rotation angle
+    reverse_fraction: float = 0.5    # share of copies replayed backwards
+    dropout: float = 0.0             # fraction of points removed at random
+    erase_sectors: int = 0           # azimuth sectors erased per frame
+    erase_sector_deg: float = 30.0
+    keep_every_ring: int = 1         # beam decimation: keep ring % k == 0
+    max_range: float = 0.0           # range cap in m, 0 = off
+
+    def __post_init__(self) -> None:
+        checks = {'copies': self.copies >= 0, 'range_noise': self.range_noise >= 0,
+                  'trans_noise': self.trans_noise >= 0, 'rot_noise_deg': self.rot_noise_deg >= 0,
+                  'reverse_fraction': 0 <= self.reverse_fraction <= 1,
+                  'dropout': 0 <= self.dropout < 1, 'erase_sectors': self.erase_sectors >= 0,
+                  'erase_sector_deg': 0 < self.erase_sector_deg <= 360,
+                  'keep_every_ring': self.keep_every_ring >= 1, 'max_range': self.max_range >= 0}
+        bad = [k for k, ok in checks.items() if not ok]
+        if bad:
+            raise ConfigError(f'augmentation.{bad[0]}: invalid value {getattr(self, bad[0])!r}')
+
+    def is_reversed(self, copy: int) -> bool:
+        """Copies ``0..copies-1``; the last ``round(copies * reverse_fraction)`` are reversed."""
+        return copy >= self.copies - round(self.copies * self.reverse_fraction)
+
+
+def random_direction(rng: np.random.Generator, n: int) -> np.ndarray:
+    v = rng.normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def random_transforms(rng: np.random.Generator, n: int, trans_sigma: float,
+                      rot_sigma_deg: float) -> np.ndarray:
+    """(n, 4, 4): translation norm ~ N(0, sigma), rotation angle ~ N(0, sigma_deg)."""
+    out = np.tile(np.eye(4), (n, 1, 1))
+    angles = np.radians(rng.normal(0.0, rot_sigma_deg, n))
+    out[:, :3, :3] = Rotation.from_rotvec(random_direction(rng, n) * angles[:, None]).as_matrix()
+    out[:, :3, 3] = random_direction(rng, n) * rng.normal(0.0, trans_sigma, n)[:, None]
+    return out
+
+
+def add_range_noise(xyz: np.ndarray, rng: np.random.Generator, sigma: float) -> np.ndarray:
+    """Move each point along its ray by r ~ N(0, sigma)."""
+    norm = np.linalg.norm(xyz, axis=1, keepdims=True)
+    ray = np.divide(xyz, norm, out=np.zeros_like(xyz), where=norm > 0)
+    return xyz + ray * rng.normal(0.0, sigma, (len(xyz), 1))
+
+
+def transform_points(xyz: np.ndarray, transform: np.ndarray) -> np.ndarray:
+    return xyz @ transform[:3, :3].T + transform[:3, 3]
+
+
+def keep_mask(points: np.ndarray, xyz: np.ndarray, cfg: AugmentConfig,
+              rng: np.random.Generator) -> np.ndarray:
+    """Points that survive dropout, sector erasing, beam decimation and the range cap."""
+    keep = np.ones(len(points), bool)
+    if cfg.dropout:
+        keep &= rng.random(len(points)) >= cfg.dropout
+    if cfg.erase_sectors:
+        azimuth = np.degrees(np.arctan2(xyz[:, 1], xyz[:, 0])) % 360.0
+        for start in rng.uniform(0.0, 360.0, cfg.erase_sectors):
+            keep &= (azimuth - start) % 360.0 >= cfg.erase_sector_deg
+    if cfg.keep_every_ring > 1 and 'ring' in (points.dtype.names or ()):
+        keep &= points['ring'] % cfg.keep_every_ring == 0
+    if cfg.max_range:
+        keep &= np.linalg.norm(xyz, axis=1) <= cfg.max_range
+    return keep
+
+
+def perturb(seq: Sequence, cfg: AugmentConfig, rng: np.random.Generator) -> Sequence:
+    """Range noise, per-frame rigid transform (GT' = GT * T^-1) and point removal."""
+    transforms = random_transforms(rng, len(seq), cfg.trans_noise, cfg.rot_noise_deg)
+    clouds = []
+    for cloud, transform in zip(seq.clouds, transforms):
+        xyz = pointcloud.xyz(cloud)
+        keep = keep_mask(cloud, xyz, cfg, rng)
+        moved = transform_points(add_range_noise(xyz[keep], rng, cfg.range_noise), transform)
+        clouds.append(pointcloud.with_xyz(cloud[keep], moved))
+    gt = None if seq.gt is None else Trajectory(seq.gt.stamps_ns,
+                                                seq.gt.poses @ np.linalg.inv(transforms))
+    return replace(seq, clouds=tuple(clouds), gt=gt)
+
+
+def sweep_ns(cloud: np.ndarray) -> int:
+    """Span of the per-point time field in ns (float fields in s, integer fields in ns)."""
+    name = pointcloud.time_field(cloud)
+    if name is None or not len(cloud):
+        return 0
+    t = cloud[name]
+    span = float(t.max()) - float(t.min())
+    return int(round(span * 1e9)) if t.dtype.kind == 'f' else int(span)
+
+
+def mirror_time(cloud: np.ndarray) -> np.ndarray:
+    """Mirror the per-point time field inside the sweep (t' = t_min + t_max - t)."""
+    name = pointcloud.time_field(cloud)
+    if name is None or not len(cloud):
+        return cloud
+    out = cloud.copy()
+    t = cloud[name]
+    out[name] = (t.min() + t.max()) - t
+    return out
+
+
+def reverse(seq: Sequence) -> Sequence:
+    """Frames in reverse order, stamps still increasing, sweeps mirrored in time.
+
+    The deskew reference of a mirrored sweep is its former start, so ground truth is
+    re-sampled a sweep earlier on the original trajectory.
+    """
+    stamps = seq.stamps_ns
+    new_stamps = stamps[0] + stamps[-1] - stamps[::-1]
+    clouds = tuple(mirror_time(c) for c in seq.clouds[::-1])
+    gt = None
+    if seq.gt is not None:
+        shift = np.array([sweep_ns(c) for c in seq.clouds[::-1]], dtype=np.int64)
+        at = np.clip(stamps[::-1] - shift, stamps[0], stamps[-1])
+        gt = Trajectory(new_stamps, seq.gt.interpolate(at).poses)
+    return replace(seq, stamps_ns=new_stamps, clouds=clouds, gt=gt)
+
+
+def augmented_copy(seq: Sequence, cfg: AugmentConfig, copy: int) -> Sequence:
+    """Copy ``copy`` of ``seq``: deterministic per (sequence name, copy, seed)."""
+    if not 0 <= copy < cfg.copies:
+        raise ConfigError(f'augmentation copy {copy} is outside 0..{cfg.copies - 1}')
+    key = [cfg.seed, copy, *seq.name.encode()]
+    out = perturb(seq, cfg, np.random.default_rng(key))
+    suffix = f'aug{copy}' + ('_rev' if cfg.is_reversed(copy) else '')
+    if cfg.is_reversed(copy):
+        out = reverse(out)
+    return replace(out, name=f'{seq.name}_{suffix}')
+
+
+def augmented_copies(seq: Sequence, cfg: AugmentConfig) -> list[Sequence]:
+    return [augmented_copy(seq, cfg, i) for i in range(cfg.copies)]

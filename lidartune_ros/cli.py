@@ -1,0 +1,235 @@
+"""The ``lidartune`` command and the entry points of the ROS executables."""
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+from lidartune_ros import __version__
+from lidartune_ros.errors import LidartuneError
+
+LOG = logging.getLogger('lidartune')
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from lidartune_ros.bag import write_sequence
+    from lidartune_ros.simulate import simulate
+    if args.trajectory and not Path(args.trajectory).is_file():
+        raise LidartuneError(f'--trajectory {args.trajectory}: no such file')
+    try:
+        seq = simulate(args.sensor, args.scene, args.frames, trajectory=args.trajectory,
+                       start=args.start, seed=args.seed, name=Path(args.out).name)
+    except ValueError as err:
+        raise LidartuneError(str(err)) from None
+    write_sequence(args.out, seq, storage=args.storage)
+    LOG.info('wrote %s: %d scans, %d points, %.1f m path', args.out, len(seq), seq.n_points,
+             float(_path_length(seq)))
+    return 0
+
+
+def _path_length(seq) -> float:
+    from lidartune_ros.metrics import path_distances
+    return path_distances(seq.gt.poses)[-1] if seq.gt is not None else 0.0
+
+
+def _import_kitti(args: argparse.Namespace) -> int:
+    from lidartune_ros.bag import write_sequence
+    from lidartune_ros.kitti import read_kitti_sequence
+    seq = read_kitti_sequence(Path(args.seq_dir), Path(args.poses) if args.poses else None)
+    write_sequence(args.out, seq, storage=args.storage)
+    LOG.info('wrote %s: %d scans', args.out, len(seq))
+    return 0
+
+
+def _augment(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from lidartune_ros.augment import AugmentConfig, augmented_copy
+    from lidartune_ros.bag import GroundTruthSource, read_sequence, write_sequence
+    cfg = AugmentConfig(copies=args.copies, seed=args.seed, range_noise=args.range_noise,
+                        trans_noise=args.trans_noise, rot_noise_deg=args.rot_noise_deg,
+                        reverse_fraction=args.reverse_fraction, dropout=args.dropout,
+                        erase_sectors=args.erase_sectors, keep_every_ring=args.keep_every_ring,
+                        max_range=args.max_range)
+    seq = read_sequence(args.in_bag, args.cloud_topic, GroundTruthSource(topic=args.gt_topic))
+    out_dir = Path(args.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for i in range(cfg.copies):
+        copy = augmented_copy(seq, cfg, i)
+        path = out_dir / copy.name
+        write_sequence(path, replace(copy, name=path.name), cloud_topic=args.cloud_topic,
+                       gt_topic=args.gt_topic, storage=args.storage, carry_from=args.in_bag)
+        LOG.info('wrote %s', path)
+    return 0
+
+
+def _read_traj(path: str, topic: str, times: str | None):
+    from lidartune_ros import bag, trajectory
+    p = Path(path)
+    if p.is_dir() or p.suffix in ('.bag', '.mcap', '.db3'):
+        return bag.read_trajectory(p, topic)
+    text = p.read_text().split('\n', 1)[0].split() if p.is_file() else []
+    if len(text) == 12:
+        return trajectory.read_kitti(p, times)
+    return trajectory.read_tum(p)
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from lidartune_ros.metrics import evaluate
+    gt = _read_traj(args.gt, args.gt_topic, args.gt_times)
+    est = _read_traj(args.est, args.est_topic, args.est_times)
+    lengths = [float(v) for v in args.lengths.split(',')] if args.lengths else None
+    options = {'lengths': lengths} if lengths else {}
+    if args.metric in ('rpe', 'ape'):
+        options = {'align': args.align, 'correct_scale': args.correct_scale}
+    result = evaluate(args.metric, gt, est, max_diff_ns=int(args.max_diff_ms * 1e6), **options)
+    if args.json:
+        print(json.dumps(result.as_dict(), indent=2))
+    else:
+        print(f'{result.metric}: {result.value:.4f} {result.unit}  '
+              f'(matched {result.n_matched}, missing {result.n_missing}, '
+              f'unmatched {result.n_unmatched}, segments {result.n_segments})')
+        for key, value in result.extra.items():
+            print(f'  {key}: {value:.6g}')
+    return 0
+
+
+def _tune(args: argparse.Namespace) -> int:
+    from lidartune_ros.tuner_node import tune
+    return tune(args.ros_args, {'config': str(args.config), 'n_trials': args.n_trials or 0,
+                                'storage': args.storage or '', 'study': args.study or '',
+                                'out': args.out})
+
+
+def _report(args: argparse.Namespace) -> int:
+    from lidartune_ros.report import write_trials_csv
+    from lidartune_ros.storage import open_study
+    from lidartune_ros.config import SamplerConfig
+    out = Path(args.out_dir)
+    storage = args.storage or f'sqlite:///{(out / "study.db").resolve()}'
+    if not args.storage and not (out / 'study.db').is_file():
+        raise LidartuneError(f'{out}: no study.db (give --storage)')
+    study = open_study(storage, args.study, SamplerConfig())
+    write_trials_csv(out / 'trials.csv', study)
+    LOG.info('wrote %s', out / 'trials.csv')
+    return 0
+
+
+def _kiss_icp_node(args: argparse.Namespace) -> int:
+    from lidartune_ros.nodes.kiss_icp import main as node_main
+    return node_main(['kiss_icp_node', *args.ros_args])
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='lidartune', description=(
+        'Black-box hyper-parameter tuning of ROS 2 LiDAR odometry nodes.'))
+    parser.add_argument('--version', action='version', version=f'lidartune {__version__}')
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+
+    p = sub.add_parser('simulate', help='write a synthetic LiDAR sequence as a rosbag2')
+    p.add_argument('out')
+    p.add_argument('--sensor', choices=['vlp16', 'hdl64', 'os1-128'], default='vlp16')
+    p.add_argument('--scene', choices=['urban', 'forest', 'highway', 'corridor'],
+                   default='urban')
+    p.add_argument('--frames', type=int, default=100)
+    p.add_argument('--trajectory', help='KITTI poses file to drive along')
+    p.add_argument('--start', type=int, default=0, help='first KITTI frame')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
+    p.set_defaults(func=_simulate)
+
+    p = sub.add_parser('import-kitti', help='KITTI odometry sequence -> rosbag2')
+    p.add_argument('seq_dir')
+    p.add_argument('out')
+    p.add_argument('--poses', help='KITTI poses file (camera frame)')
+    p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
+    p.set_defaults(func=_import_kitti)
+
+    p = sub.add_parser('augment', help='write augmented copies of a bag')
+    p.add_argument('in_bag')
+    p.add_argument('out_dir')
+    p.add_argument('--copies', type=int, default=4)
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--range-noise', type=float, default=0.025)
+    p.add_argument('--trans-noise', type=float, default=0.05)
+    p.add_argument('--rot-noise-deg', type=float, default=0.25)
+    p.add_argument('--reverse-fraction', type=float, default=0.5)
+    p.add_argument('--dropout', type=float, default=0.0)
+    p.add_argument('--erase-sectors', type=int, default=0)
+    p.add_argument('--keep-every-ring', type=int, default=1)
+    p.add_argument('--max-range', type=float, default=0.0)
+    p.add_argument('--cloud-topic', default='/points')
+    p.add_argument('--gt-topic', default='/ground_truth')
+    p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
+    p.set_defaults(func=_augment)
+
+    p = sub.add_parser('evaluate', help='score an estimated trajectory against ground truth')
+    p.add_argument('--gt', required=True)
+    p.add_argument('--est', required=True)
+    p.add_argument('--metric', choices=['kitti', 'rpe', 'ape'], default='kitti')
+    p.add_argument('--lengths', help='KITTI segment lengths, e.g. 100,200,300')
+    p.add_argument('--json', action='store_true')
+    p.add_argument('--gt-topic', default='/ground_truth')
+    p.add_argument('--est-topic', default='/kiss/odometry')
+    p.add_argument('--gt-times')
+    p.add_argument('--est-times')
+    p.add_argument('--max-diff-ms', type=float, default=1.0)
+    p.add_argument('--align', action='store_true', help='rpe/ape: SE(3) Umeyama alignment')
+    p.add_argument('--correct-scale', action='store_true', help='rpe/ape: Sim(3) alignment')
+    p.set_defaults(func=_evaluate)
+
+    p = sub.add_parser('tune', help='tune an odometry node (see README: config)')
+    p.add_argument('config')
+    p.add_argument('--n-trials', type=int)
+    p.add_argument('--storage')
+    p.add_argument('--study')
+    p.add_argument('--out', default='out')
+    p.set_defaults(func=_tune)
+
+    p = sub.add_parser('report', help='write the report of a study in OUT_DIR')
+    p.add_argument('out_dir')
+    p.add_argument('--storage')
+    p.add_argument('--study', default='lidartune')
+    p.set_defaults(func=_report)
+
+    p = sub.add_parser('kiss-icp-node', help='run the bundled KISS-ICP odometry node')
+    p.set_defaults(func=_kiss_icp_node)
+    return parser
+
+
+def _split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
+    if '--ros-args' in argv:
+        i = argv.index('--ros-args')
+        return argv[:i], argv[i:]
+    return argv, []
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``lidartune``: one clear line and exit code 2 for every error we expect."""
+    logging.basicConfig(level=logging.INFO, format='%(message)s')
+    own, ros_args = _split_ros_args(list(sys.argv[1:] if argv is None else argv))
+    args = build_parser().parse_args(own)
+    args.ros_args = ros_args
+    try:
+        return args.func(args)
+    except LidartuneError as err:
+        print(f'lidartune: error: {err}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+def tuner_main(argv: list[str] | None = None) -> int:
+    """``ros2 run lidartune_ros tuner --ros-args -p config:=FILE [-p n_trials:=N]``."""
+    logging.basicConfig(level=logging.INFO, format='%(message)s')
+    argv = list(sys.argv if argv is None else argv)
+    if '--help' in argv or '-h' in argv:
+        print(tuner_main.__doc__ + '\n\nROS parameters: config, n_trials, storage, study, out.')
+        return 0
+    from lidartune_ros.tuner_node import tune
+    try:
+        return tune(argv)
+    except LidartuneError as err:
+        print(f'tuner: error: {err}', file=sys.stderr)
+        return 2

@@ -1,0 +1,216 @@
+"""The tuner config: typed sections with defaults, loaded strictly from YAML.
+
+Every error names the offending key (``objective.metric``) and the file.
+"""
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from lidartune_ros.augment import AugmentConfig
+from lidartune_ros.errors import ConfigError
+from lidartune_ros.metrics import KITTI_LENGTHS
+
+
+@dataclass(frozen=True)
+class SamplerConfig:
+    type: str = 'tpe'               # tpe | random
+    seed: int = 0
+    n_startup_trials: int = 16
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    name: str = 'lidartune'
+    storage: str = ''               # default: sqlite:///<out>/study.db
+    n_trials: int = 128
+    sampler: SamplerConfig = field(default_factory=SamplerConfig)
+    workers: int = 1
+
+
+@dataclass(frozen=True)
+class TargetConfig:
+    node: str = '/kiss_icp_node'
+    mode: str = 'live'              # live | respawn
+    command: list[str] = field(default_factory=list)
+    reset_service: str = ''
+    input_topic: str = '/points'
+    odom_topic: str = '/kiss/odometry'
+    startup_timeout_s: float = 30.0
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    type: str                       # float | int | bool | categorical
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    step: float | None = None
+    choices: list[Any] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class GroundTruthConfig:
+    topic: str = '/ground_truth'
+    file: str = ''
+    format: str = 'tum'             # tum | kitti
+    times: str = ''
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    train: list[str] = field(default_factory=list)
+    test: list[str] = field(default_factory=list)
+    cloud_topic: str = '/points'
+    ground_truth: GroundTruthConfig = field(default_factory=GroundTruthConfig)
+
+
+@dataclass(frozen=True)
+class ObjectiveConfig:
+    metric: str = 'kitti'           # kitti | rpe | ape
+    lengths: list[float] = field(default_factory=lambda: list(KITTI_LENGTHS))
+    aggregate: str = 'mean'         # mean | max
+    max_diff_ms: float = 1.0        # stamp association tolerance
+
+
+@dataclass(frozen=True)
+class ReplayConfig:
+    mode: str = 'lockstep'
+    scan_timeout_s: float = 5.0
+    max_missing_fraction: float = 0.1
+    max_step_m: float = 20.0        # a larger jump between scans is divergence
+
+
+@dataclass(frozen=True)
+class TunerConfig:
+    study: StudyConfig = field(default_factory=StudyConfig)
+    target: TargetConfig = field(default_factory=TargetConfig)
+    parameters: dict[str, ParamSpec] = field(default_factory=dict)
+    fixed: dict[str, Any] = field(default_factory=dict)
+    data: DataConfig = field(default_factory=DataConfig)
+    augmentation: AugmentConfig = field(default_factory=lambda: AugmentConfig(copies=0))
+    objective: ObjectiveConfig = field(default_factory=ObjectiveConfig)
+    replay: ReplayConfig = field(default_factory=ReplayConfig)
+    base_dir: Path = Path('.')
+
+    def resolve(self, path: str) -> Path:
+        """A path from the config, relative to the config file's directory."""
+        return (self.base_dir / Path(path).expanduser()).resolve()
+
+
+CHOICES = {'study.sampler.type': ('tpe', 'random'), 'target.mode': ('live', 'respawn'),
+           'data.ground_truth.format': ('tum', 'kitti'),
+           'objective.metric': ('kitti', 'rpe', 'ape'), 'objective.aggregate': ('mean', 'max'),
+           'replay.mode': ('lockstep',)}
+PARAM_TYPES = ('float', 'int', 'bool', 'categorical')
+
+
+def _convert(value: Any, hint: Any, key: str) -> Any:
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        options = [h for h in typing.get_args(hint) if h is not type(None)]
+        return None if value is None else _convert(value, options[0], key)
+    if dataclasses.is_dataclass(hint):
+        return _build(hint, value, key)
+    if origin is list:
+        if not isinstance(value, list):
+            raise ConfigError(f'{key}: expected a list, got {value!r}')
+        (item,) = typing.get_args(hint)
+        return [_convert(v, item, f'{key}[{i}]') for i, v in enumerate(value)]
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f'{key}: expected a mapping, got {value!r}')
+        _, item = typing.get_args(hint)
+        return {str(k): _convert(v, item, f'{key}.{k}') for k, v in value.items()}
+    if hint is Any:
+        return value
+    if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if hint is bool and not isinstance(value, bool) or \
+            hint in (int, str) and (not isinstance(value, hint) or isinstance(value, bool)):
+        raise ConfigError(f'{key}: expected {hint.__name__}, got {value!r}')
+    if hint is float:
+        raise ConfigError(f'{key}: expected a number, got {value!r}')
+    return value
+
+
+def _build(cls: type, data: Any, prefix: str) -> Any:
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f'{prefix or "config"}: expected a mapping, got {data!r}')
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls) if f.name != 'base_dir'}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        where = f'{prefix}.' if prefix else ''
+        raise ConfigError(f'{where}{unknown[0]}: unknown key (known: {", ".join(sorted(names))})')
+    kwargs = {}
+    for name, value in data.items():
+        key = f'{prefix}.{name}' if prefix else name
+        kwargs[name] = _convert(value, hints[name], key)
+        if key in CHOICES and kwargs[name] not in CHOICES[key]:
+            raise ConfigError(f'{key}: must be one of {", ".join(CHOICES[key])}, '
+                              f'got {kwargs[name]!r}')
+    try:
+        return cls(**kwargs)
+    except ConfigError as err:
+        raise ConfigError(f'{prefix}: {err}' if prefix and not str(err).startswith(prefix)
+                          else str(err)) from None
+    except TypeError as err:
+        raise ConfigError(f'{prefix or "config"}: {err}') from None
+
+
+def check_space(parameters: dict[str, ParamSpec]) -> None:
+    """Validate the search space declaration itself (types, bounds)."""
+    for name, spec in parameters.items():
+        key = f'parameters.{name}'
+        if spec.type not in PARAM_TYPES:
+            raise ConfigError(f'{key}.type: must be one of {", ".join(PARAM_TYPES)}, '
+                              f'got {spec.type!r}')
+        if spec.type in ('float', 'int'):
+            if spec.low is None or spec.high is None:
+                raise ConfigError(f'{key}: {spec.type} parameters need low and high')
+            if spec.low > spec.high:
+                raise ConfigError(f'{key}: low {spec.low} > high {spec.high}')
+            if spec.log and spec.low <= 0:
+                raise ConfigError(f'{key}: log scale needs low > 0, got {spec.low}')
+        if spec.type == 'categorical' and not spec.choices:
+            raise ConfigError(f'{key}.choices: categorical parameters need choices')
+
+
+def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
+    cfg = _build(TunerConfig, data, '')
+    check_space(cfg.parameters)
+    if cfg.study.n_trials < 1:
+        raise ConfigError(f'study.n_trials: must be >= 1, got {cfg.study.n_trials}')
+    if cfg.study.workers < 1:
+        raise ConfigError(f'study.workers: must be >= 1, got {cfg.study.workers}')
+    if cfg.target.mode == 'respawn' and not cfg.target.command:
+        raise ConfigError('target.command: respawn mode needs the command that starts the node')
+    if not cfg.data.train:
+        raise ConfigError('data.train: at least one training sequence is needed')
+    return dataclasses.replace(cfg, base_dir=base_dir)
+
+
+def load_config(path: Path | str) -> TunerConfig:
+    """Read and validate a tuner config file."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise ConfigError(f'{path}: {err.strerror}') from None
+    except yaml.YAMLError as err:
+        mark = getattr(err, 'problem_mark', None)
+        where = f' line {mark.line + 1}' if mark else ''
+        raise ConfigError(f'{path}:{where} YAML syntax error: '
+                          f'{getattr(err, "problem", None) or err}') from None
+    try:
+        return parse_config(data, path.parent.resolve())
+    except ConfigError as err:
+        raise ConfigError(f'{path}: {err}') from None

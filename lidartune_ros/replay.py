@@ -1,0 +1,96 @@
+"""Lockstep replay: publish a scan, wait for the odometry with the same stamp, repeat."""
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+
+from lidartune_ros.errors import ReplayError
+from lidartune_ros.ros_msgs import pose_from_odometry, stamp_to_ns, to_cloud_msg
+from lidartune_ros.sequence import Sequence
+from lidartune_ros.trajectory import Trajectory
+
+QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                 reliability=ReliabilityPolicy.RELIABLE)
+MAX_CONSECUTIVE_TIMEOUTS = 3
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """The node's trajectory, what it missed, and its processing time per scan [s]."""
+
+    trajectory: Trajectory
+    n_missing: int
+    scan_times_s: np.ndarray
+
+
+class LockstepPlayer:
+    """Publishes on ``input_topic`` and listens on ``odom_topic`` through ``node``."""
+
+    def __init__(self, node: Node, input_topic: str, odom_topic: str,
+                 scan_timeout_s: float = 5.0) -> None:
+        self.node, self.scan_timeout_s = node, scan_timeout_s
+        self.pub = node.create_publisher(PointCloud2, input_topic, QOS)
+        self.sub = node.create_subscription(Odometry, odom_topic, self._on_odom, QOS)
+        self._received: dict[int, np.ndarray] = {}
+
+    def _on_odom(self, msg: Odometry) -> None:
+        self._received[stamp_to_ns(msg.header.stamp)] = pose_from_odometry(msg)
+
+    def _spin_until(self, done: Callable[[], bool], timeout_s: float) -> bool:
+        deadline = time.monotonic() + timeout_s
+        executor = self.node.executor
+        while not done():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return False
+            executor.spin_once(timeout_sec=min(remaining, 0.05))
+        return True
+
+    def wait_connected(self, timeout_s: float) -> None:
+        """Wait until the node subscribes to our scans and publishes to us."""
+        if not self._spin_until(lambda: self.pub.get_subscription_count() > 0
+                                and self.sub.get_publisher_count() > 0, timeout_s):
+            raise ReplayError(f'node does not connect to {self.pub.topic_name} -> '
+                              f'{self.sub.topic_name} within {timeout_s:g} s')
+
+    def play(self, seq: Sequence, messages: list[PointCloud2] | None = None,
+             alive: Callable[[], bool] = lambda: True,
+             stop: Callable[[], bool] = lambda: False) -> ReplayResult:
+        """Replay ``seq`` (or its prebuilt ``messages``); raise ReplayError if the node fails."""
+        messages = messages or cloud_messages(seq)
+        self._received.clear()
+        self.wait_connected(self.scan_timeout_s)
+        times, timeouts, missing = [], 0, 0
+        for stamp, msg in zip(seq.stamps_ns, messages):
+            if stop():
+                raise ReplayError('interrupted')
+            stamp = int(stamp)
+            start = time.perf_counter()
+            self.pub.publish(msg)
+            got = self._spin_until(lambda: stamp in self._received or not alive(),
+                                   self.scan_timeout_s)
+            if not alive():
+                raise ReplayError('node died')
+            if got:
+                times.append(time.perf_counter() - start)
+                timeouts = 0
+                continue
+            missing, timeouts = missing + 1, timeouts + 1
+            if timeouts >= MAX_CONSECUTIVE_TIMEOUTS:
+                raise ReplayError(f'node stopped publishing odometry: no answer to '
+                                  f'{timeouts} scans in a row ({self.scan_timeout_s:g} s each)')
+        stamps = np.array(sorted(s for s in self._received if s in set(seq.stamps_ns.tolist())),
+                          dtype=np.int64)
+        poses = np.array([self._received[s] for s in stamps]).reshape(-1, 4, 4)
+        return ReplayResult(Trajectory(stamps, poses), missing, np.array(times))
+
+
+def cloud_messages(seq: Sequence) -> list[PointCloud2]:
+    """PointCloud2 messages of every scan, built once and reused across trials."""
+    return [to_cloud_msg(c, int(s), seq.frame_id) for s, c in zip(seq.stamps_ns, seq.clouds)]

@@ -1,0 +1,84 @@
+"""Study outputs: best_params.yaml, trials.csv, summary.md, TUM trajectories."""
+
+import csv
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import optuna
+import yaml
+
+from lidartune_ros.objective import SequenceScore
+from lidartune_ros.trajectory import write_tum
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f'.{path.name}.tmp')
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def write_best_params(path: Path, node_name: str, values: Mapping[str, Any]) -> None:
+    """ROS params-file format: ``<node>: {ros__parameters: {...}}``."""
+    data = {node_name.lstrip('/'): {'ros__parameters': {k: _plain(v) for k, v in
+                                                        values.items()}}}
+    _atomic_write(path, yaml.safe_dump(data, sort_keys=True))
+
+
+def _plain(value: Any) -> Any:
+    return value.item() if hasattr(value, 'item') else value
+
+
+def write_trials_csv(path: Path, study: optuna.Study) -> None:
+    trials = study.get_trials(deepcopy=False)
+    names = sorted({n for t in trials for n in t.params})
+    tmp = path.with_name(f'.{path.name}.tmp')
+    with open(tmp, 'w', newline='') as out:
+        writer = csv.writer(out)
+        writer.writerow(['number', 'state', 'value', *names, 'duration_s', 'fail_reason'])
+        for t in trials:
+            duration = t.duration.total_seconds() if t.duration else ''
+            writer.writerow([t.number, t.state.name, '' if t.value is None else t.value,
+                             *(t.params.get(n, '') for n in names), duration,
+                             t.user_attrs.get('fail_reason', '')])
+    os.replace(tmp, path)
+
+
+def summary_table(rows: Sequence[tuple[str, str, float, float]], unit: str) -> str:
+    """Markdown table in the layout of the paper's Table I/II."""
+    lines = [f'| sequence | split | baseline [{unit}] | tuned [{unit}] | change |',
+             '|---|---|---:|---:|---:|']
+    for name, split, base, best in rows:
+        change = f'{100.0 * (best - base) / base:+.1f} %' if base else 'n/a'
+        lines.append(f'| {name} | {split} | {base:.4f} | {best:.4f} | {change} |')
+    for split in ('train', 'test'):
+        sel = [(b, t) for _, s, b, t in rows if s == split]
+        if sel:
+            base = sum(b for b, _ in sel) / len(sel)
+            best = sum(t for _, t in sel) / len(sel)
+            change = f'{100.0 * (best - base) / base:+.1f} %' if base else 'n/a'
+            lines.append(f'| **mean** | {split} | {base:.4f} | {best:.4f} | {change} |')
+    return '\n'.join(lines) + '\n'
+
+
+def write_summary(out: Path, study: optuna.Study, metric: str, unit: str,
+                  rows: Sequence[tuple[str, str, float, float]]) -> str:
+    counts = {s.name: 0 for s in optuna.trial.TrialState}
+    for t in study.get_trials(deepcopy=False):
+        counts[t.state.name] += 1
+    best = study.best_trial
+    text = (f'# lidartune study `{study.study_name}`\n\n'
+            f'Objective: {metric} [{unit}], lower is better. Trials: '
+            + ', '.join(f'{n} {k.lower()}' for k, n in counts.items() if n) + '.\n\n'
+            f'Best: trial {best.number}, value {best.value:.4f}.\n\n'
+            + summary_table(rows, unit))
+    _atomic_write(out / 'summary.md', text)
+    return text
+
+
+def write_trajectories(out: Path, label: str, scores: Sequence[SequenceScore]) -> None:
+    folder = out / 'trajectories'
+    folder.mkdir(exist_ok=True)
+    for score in scores:
+        write_tum(folder / f'{score.name}_{label}.tum', score.trajectory)

@@ -1,0 +1,207 @@
+"""The black box: the odometry node's process and its ROS parameter services."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+from rcl_interfaces.msg import ParameterType
+from rclpy.node import Node
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+from std_srvs.srv import Trigger
+
+from lidartune_ros.config import TargetConfig
+from lidartune_ros.errors import NodeError
+
+TYPE_NAMES = {ParameterType.PARAMETER_BOOL: 'bool', ParameterType.PARAMETER_INTEGER: 'integer',
+              ParameterType.PARAMETER_DOUBLE: 'double', ParameterType.PARAMETER_STRING: 'string'}
+
+
+@dataclass(frozen=True)
+class ParamInfo:
+    """What the node says of one parameter."""
+
+    name: str
+    type: str
+    value: Any
+    read_only: bool = False
+    low: float | None = None
+    high: float | None = None
+    description: str = ''
+
+
+def find_executable(name: str) -> str | None:
+    """``name`` on PATH, or beside this interpreter (an un-activated venv)."""
+    found = shutil.which(name)
+    if found:
+        return found
+    local = Path(sys.executable).parent / name
+    return str(local) if local.is_file() and os.access(local, os.X_OK) else None
+
+
+def params_file(node_name: str, values: Mapping[str, Any], directory: Path) -> Path:
+    """Write ``values`` as a ROS params file for ``node_name``."""
+    path = Path(tempfile.mkstemp(prefix='params_', suffix='.yaml', dir=directory)[1])
+    path.write_text(yaml.safe_dump({node_name.lstrip('/'): {'ros__parameters': dict(values)}}))
+    return path
+
+
+class NodeProcess:
+    """A node started from an argument list (never a shell), in its own process group."""
+
+    def __init__(self, command: Sequence[str], env: Mapping[str, str],
+                 log_path: Path | None = None) -> None:
+        exe = find_executable(command[0])
+        if exe is None:
+            raise NodeError(f'target.command: {command[0]!r} not found on PATH')
+        self._log = open(log_path, 'ab') if log_path else subprocess.DEVNULL
+        self.proc = subprocess.Popen([exe, *command[1:]], env=dict(env), stdin=subprocess.DEVNULL,
+                                     stdout=self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=True)
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if not self.alive():
+                break
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                continue
+        if self._log is not subprocess.DEVNULL:
+            self._log.close()
+
+
+class Target:
+    """The node under tuning, reached through ``node`` (the tuner's own rclpy node)."""
+
+    def __init__(self, node: Node, cfg: TargetConfig, env: Mapping[str, str],
+                 work_dir: Path) -> None:
+        self.node, self.cfg, self.env, self.work_dir = node, cfg, env, work_dir
+        self.name = cfg.node if cfg.node.startswith('/') else '/' + cfg.node
+        self.process: NodeProcess | None = None
+        self.params = AsyncParameterClient(node, self.name)
+        reset = cfg.reset_service or f'{self.name}/reset'
+        self.reset_client = node.create_client(Trigger, reset)
+        self.types: dict[str, str] = {}
+
+    # -- process ------------------------------------------------------------------------
+    def start(self, values: Mapping[str, Any] | None = None) -> None:
+        """Start ``target.command`` (with ``values`` as a params file) and wait for it."""
+        if not self.cfg.command:
+            raise NodeError(f'{self.name} is not reachable and target.command is empty')
+        command = list(self.cfg.command)
+        if values:
+            values = {k: self.ros_value(k, v) for k, v in values.items()}
+            path = params_file(self.name, values, self.work_dir)
+            command += ([] if '--ros-args' in command else ['--ros-args'])
+            command += ['--params-file', str(path)]
+        self.stop()
+        self.process = NodeProcess(command, self.env, self.work_dir / 'node.log')
+        self.wait_ready(self.cfg.startup_timeout_s)
+
+    def alive(self) -> bool:
+        return self.process is None or self.process.alive()
+
+    def wait_ready(self, timeout_s: float) -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.process is not None and not self.process.alive():
+                raise NodeError(f'{self.name} exited with code {self.process.proc.returncode} '
+                                f'during start-up (see {self.work_dir / "node.log"})')
+            if self.params.wait_for_services(timeout_sec=0.2):
+                return
+        raise NodeError(f'{self.name} not reachable within {timeout_s:g} s '
+                        f'(target.startup_timeout_s)')
+
+    def ensure_live(self) -> None:
+        """live mode: use the running node, or start it once from ``target.command``."""
+        if self.process is not None and self.process.alive():
+            return
+        if self.process is None and self.params.wait_for_services(timeout_sec=1.0):
+            return
+        self.start()
+
+    def stop(self) -> None:
+        if self.process is not None:
+            self.process.stop()
+            self.process = None
+
+    # -- parameters ---------------------------------------------------------------------
+    def _call(self, future, what: str, timeout_s: float = 10.0):
+        executor = self.node.executor
+        deadline = time.monotonic() + timeout_s
+        while not future.done():
+            if time.monotonic() > deadline or not self.alive():
+                future.cancel()
+                raise NodeError(f'{self.name}: {what} did not answer'
+                                + ('' if self.alive() else ' (node died)'))
+            executor.spin_once(timeout_sec=0.05)
+        return future.result()
+
+    def describe(self) -> dict[str, ParamInfo]:
+        """Every parameter with type, value, bounds and read-only flag."""
+        names = list(self._call(self.params.list_parameters(), 'list_parameters').result.names)
+        descs = self._call(self.params.describe_parameters(names), 'describe_parameters')
+        values = self._call(self.params.get_parameters(names), 'get_parameters')
+        out = {}
+        for d, v in zip(descs.descriptors, values.values):
+            rng = (d.floating_point_range or d.integer_range or [None])[0]
+            out[d.name] = ParamInfo(
+                d.name, TYPE_NAMES.get(d.type, 'other'), parameter_value_to_python(v),
+                d.read_only, None if rng is None else rng.from_value,
+                None if rng is None else rng.to_value, d.description)
+        self.types = {name: info.type for name, info in out.items()}
+        return out
+
+    def get(self, names: Sequence[str]) -> dict[str, Any]:
+        values = self._call(self.params.get_parameters(list(names)), 'get_parameters')
+        return {n: parameter_value_to_python(v) for n, v in zip(names, values.values)}
+
+    def set(self, values: Mapping[str, Any]) -> None:
+        """Set all ``values`` atomically; a rejection raises NodeError with the reason."""
+        params = [Parameter(name, value=self.ros_value(name, value))
+                  for name, value in values.items()]
+        result = self._call(self.params.set_parameters_atomically(params),
+                            'set_parameters_atomically').result
+        if not result.successful:
+            raise NodeError(f'{self.name} rejected {dict(values)}: {result.reason}')
+
+    def reset(self) -> None:
+        if not self.reset_client.wait_for_service(timeout_sec=5.0):
+            raise NodeError(f'{self.reset_client.srv_name}: reset service not available')
+        response = self._call(self.reset_client.call_async(Trigger.Request()), 'reset')
+        if not response.success:
+            raise NodeError(f'{self.reset_client.srv_name}: {response.message}')
+
+    def verify(self, values: Mapping[str, Any]) -> None:
+        """Check that the node runs with ``values`` (respawn mode)."""
+        actual = self.get(list(values))
+        wrong = {k: (v, actual[k]) for k, v in values.items()
+                 if actual[k] != self.ros_value(k, v)}
+        if wrong:
+            raise NodeError(f'{self.name} ignored parameters (wanted, got): {wrong}')
+
+    def ros_value(self, name: str, value: Any) -> Any:
+        """``value`` in the type the node declares for ``name`` (YAML 100 -> 100.0)."""
+        if hasattr(value, 'item'):  # numpy scalars
+            value = value.item()
+        kind = self.types.get(name)
+        if kind == 'double' and isinstance(value, int) and not isinstance(value, bool):
+            return float(value)
+        return value
