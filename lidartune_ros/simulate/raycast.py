@@ -77,6 +77,11 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
         hit = np.where(np.isfinite(s_in) & (hit >= s0) & (hit <= s_out), hit, _INF)
         first = np.argmin(hit, axis=2)
         best = np.take_along_axis(hit, first[..., None], 2)[..., 0]
+        # a wall hit below the terrain means the ray met the ground first: no return there
+        hx, hy = ox[:, None] + best * ux[:, None], oy[:, None] + best * uy[:, None]
+        with np.errstate(invalid='ignore'):
+            buried = oz[:, None] + best * tan_el[None] < world.terrain.height(hx, hy)
+        best = np.where(buried, _INF, best)
         value = np.where(np.isfinite(best), world.intensity[prism][
             np.arange(n_cols)[:, None], first], value)
     ground = _ground(world, ox, oy, oz, ux, uy, tan_el, max_range)
@@ -85,20 +90,45 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
 
 
 def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
-            iterations: int = 5) -> np.ndarray:
-    """Horizontal distance to the terrain along each ray (C, B), inf when missed (Newton)."""
+            samples: int = 4, refinements: int = 4) -> np.ndarray:
+    """Horizontal distance to the terrain along each ray (C, B), inf when missed.
+
+    The terrain stays within +-A of its plane, which brackets the first crossing; it is found
+    by sampling the bracket, then refined by bisection.
+    """
     terrain = world.terrain
     ox, oy, oz, ux, uy = (v[:, None] for v in (ox, oy, oz, ux, uy))
     tau = tan_el[None, :]
-    denom = terrain.slope_x * ux + terrain.slope_y * uy - tau
-    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
-        plane = oz - terrain.slope_x * ox - terrain.slope_y * oy
-        s = np.where(denom > 1e-4, plane / denom, np.nan)
-        s = np.clip(s, 0.0, 2 * max_range)
-        for _ in range(iterations if len(terrain.waves) else 0):
-            x, y = ox + s * ux, oy + s * uy
-            f = oz + s * tau - terrain.height(x, y)
-            df = tau - terrain.slope_along(x, y, ux, uy)
-            s = np.clip(s - f / np.where(np.abs(df) > 1e-6, df, np.nan), 0.0, 2 * max_range)
-        residual = np.abs(oz + s * tau - terrain.height(ox + s * ux, oy + s * uy))
-    return np.where((s > 0) & (residual < 0.005), s, _INF)
+    descent = terrain.slope_x * ux + terrain.slope_y * uy - tau  # ray's drop toward the plane
+    above = oz - terrain.slope_x * ox - terrain.slope_y * oy      # sensor height over the plane
+    bound = float(np.abs(terrain.waves[:, 0]).sum()) if len(terrain.waves) else 0.0
+    down = descent > 1e-6
+    with np.errstate(divide='ignore', invalid='ignore'):
+        near = np.where(down, np.maximum((above - bound) / descent, 0.0), np.nan)
+        far = np.where(down, np.minimum((above + bound) / descent, 2.0 * max_range), np.nan)
+    if not bound:
+        return np.where(down & (far > 0), far, _INF)
+
+    def clearance(dist):  # ray height over the terrain
+        return oz[..., None] + dist * tau[..., None] - terrain.height(
+            ox[..., None] + dist * ux[..., None], oy[..., None] + dist * uy[..., None])
+
+    steps = near[..., None] + (far - near)[..., None] * np.linspace(0.0, 1.0, samples + 1)
+    below = clearance(steps) <= 0
+    found = below.any(axis=2) & down & (far > near)
+    k = np.clip(np.argmax(below, axis=2), 1, samples)
+    lo = np.take_along_axis(steps, (k - 1)[..., None], 2)[..., 0]
+    hi = np.take_along_axis(steps, k[..., None], 2)[..., 0]
+    for _ in range(refinements):
+        mid = 0.5 * (lo + hi)
+        under = clearance(mid[..., None])[..., 0] <= 0
+        lo, hi = np.where(under, lo, mid), np.where(under, mid, hi)
+    c_lo, c_hi = (clearance(v[..., None])[..., 0] for v in (lo, hi))
+    for _ in range(2):  # regula falsi steps on the bracket
+        with np.errstate(divide='ignore', invalid='ignore'):
+            root = np.where(c_lo > c_hi, lo + (hi - lo) * c_lo / (c_lo - c_hi), hi)
+        c_root = clearance(root[..., None])[..., 0]
+        under = c_root <= 0
+        lo, c_lo = np.where(under, lo, root), np.where(under, c_lo, c_root)
+        hi, c_hi = np.where(under, root, hi), np.where(under, c_root, c_hi)
+    return np.where(found, root, _INF)

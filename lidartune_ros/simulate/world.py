@@ -18,7 +18,7 @@ class Terrain:
 
     @classmethod
     def rough(cls, rng: np.random.Generator, slope: float, octaves: list[tuple[float, float]],
-              per_octave: int = 3) -> 'Terrain':
+              per_octave: int = 2) -> 'Terrain':
         """Random terrain; ``octaves`` are (amplitude m, wavelength m) pairs."""
         rows = []
         for amplitude, wavelength in octaves:
@@ -137,7 +137,7 @@ def _side(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def _urban(path_xy: np.ndarray, rng: np.random.Generator) -> World:
-    prisms = _Prisms(Terrain.rough(rng, 0.02, [(0.12, 18.0), (0.04, 4.0), (0.015, 1.2)]))
+    prisms = _Prisms(Terrain.rough(rng, 0.02, [(0.12, 18.0), (0.04, 4.0), (0.02, 1.2)]))
     pts, tan = _frames_along(path_xy, 14.0)
     n = len(pts)
     for side in (-1.0, 1.0):  # building rows with gaps
@@ -157,6 +157,15 @@ def _urban(path_xy: np.ndarray, rng: np.random.Generator) -> World:
     n = len(pts)
     x, y, yaw = _beside(pts, tan, _side(rng, n) * rng.uniform(3.5, 4.5, n))
     prisms.add(BOX, x, y, 2.2, 0.9, yaw + rng.normal(0, 0.05, n), 1.5, rng.uniform(0.2, 0.9, n))
+    pts, tan = _frames_along(path_xy, 3.0)  # sidewalk clutter: bins, bollards, bushes
+    n = len(pts)
+    x, y, _ = _beside(pts, tan, _side(rng, n) * rng.uniform(5.0, 10.5, n), rng.uniform(-1, 1, n))
+    prisms.add(CIRCLE, x, y, rng.uniform(0.1, 0.7, n), 0.0, 0.0, rng.uniform(0.4, 1.6, n),
+               rng.uniform(0.1, 0.9, n))
+    pts, tan = _frames_along(path_xy, 2.0)  # curbs
+    for side in (-1.0, 1.0):
+        x, y, yaw = _beside(pts, tan, np.full(len(pts), side * 4.8))
+        prisms.add(BOX, x, y, 1.05, 0.12, yaw, 0.15, 0.3)
     return prisms.world()
 
 

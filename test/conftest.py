@@ -1,0 +1,65 @@
+"""Shared fixtures: loopback ROS environment per test process, tiny simulated bags."""
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lidartune_ros.bag import write_sequence
+from lidartune_ros.rosenv import MAX_DOMAIN_ID, apply_ros_environment, is_loopback_environment
+from lidartune_ros.sequence import Sequence
+from lidartune_ros.simulate import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+# One ROS domain per test process (pytest-xdist workers or parallel CI runs included).
+DOMAIN_ID = 10 + os.getpid() % (MAX_DOMAIN_ID - 10)
+apply_ros_environment(DOMAIN_ID)
+
+
+@pytest.fixture(autouse=True)
+def _loopback_only():
+    """Fail any test that would run ROS without the loopback profile."""
+    assert is_loopback_environment(os.environ), 'ROS environment is not loopback-only'
+    yield
+
+
+def cli(*args: str, timeout: float = 300, **kwargs) -> subprocess.CompletedProcess:
+    """Run ``lidartune ARGS`` as a user would."""
+    exe = shutil.which('lidartune') or str(Path(sys.executable).parent / 'lidartune')
+    return subprocess.run([exe, *args], capture_output=True, text=True, timeout=timeout,
+                          env=os.environ.copy(), **kwargs)
+
+
+@pytest.fixture(scope='session')
+def small_seq() -> Sequence:
+    """30 VLP-16 sweeps through an urban scene (~25 m)."""
+    return simulate('vlp16', 'urban', 30, seed=5, name='small')
+
+
+@pytest.fixture(scope='session')
+def small_bag(tmp_path_factory, small_seq) -> Path:
+    return write_sequence(tmp_path_factory.mktemp('bags') / 'small', small_seq)
+
+
+@pytest.fixture(scope='session')
+def test_bag(tmp_path_factory) -> Path:
+    seq = simulate('vlp16', 'urban', 30, seed=6, name='small_test')
+    return write_sequence(tmp_path_factory.mktemp('bags') / 'small_test', seq)
+
+
+def wait_for(predicate, timeout: float = 20.0, every: float = 0.1) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(every)
+    return False
+
+
+def rng(seed: int = 0) -> np.random.Generator:
+    return np.random.default_rng(seed)

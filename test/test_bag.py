@@ -1,0 +1,124 @@
+"""rosbag2 read/write: lossless round trips, ground truth, and clear errors on bad bags."""
+
+import shutil
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Writer
+from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__String as String
+
+from lidartune_ros.bag import (CLOUD_TYPE, ROSBAGS_MSGS, TYPESTORE, GroundTruthSource,
+                               cloud_message, read_sequence, read_trajectory, write_sequence)
+from lidartune_ros.errors import SequenceError
+from lidartune_ros.trajectory import Trajectory, write_tum
+
+GT = GroundTruthSource(topic='/ground_truth')
+
+
+def _with_extra_topic(path, seq):
+    """A bag with the sequence plus a /chatter topic."""
+    src = write_sequence(path.with_name(path.name + '_src'), seq)
+    extra = path.with_name(path.name + '_extra')
+    with Writer(extra, version=9) as writer:
+        conn = writer.add_connection('/chatter', String.__msgtype__, typestore=TYPESTORE)
+        for i in range(3):
+            writer.write(conn, 10 + i, TYPESTORE.serialize_cdr(String(data=f'hi {i}'),
+                                                               String.__msgtype__))
+    return src, extra
+
+
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+def test_round_trip_is_lossless_and_carries_other_topics(tmp_path, small_seq, storage):
+    seq = replace(small_seq, clouds=small_seq.clouds[:5], stamps_ns=small_seq.stamps_ns[:5],
+                  gt=Trajectory(small_seq.gt.stamps_ns[:5], small_seq.gt.poses[:5]))
+    _, extra = _with_extra_topic(tmp_path / 'x', seq)
+    out = write_sequence(tmp_path / 'out', seq, storage=storage, carry_from=extra)
+    back = read_sequence(out, ground_truth=GT)
+    assert np.array_equal(back.stamps_ns, seq.stamps_ns)
+    for a, b in zip(back.clouds, seq.clouds):
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+    np.testing.assert_allclose(back.gt.poses, seq.gt.poses, atol=1e-9)
+    assert not list(tmp_path.glob('.out*')), 'staging directory left behind'
+    from rosbags.highlevel import AnyReader
+    with AnyReader([out], default_typestore=TYPESTORE) as reader:
+        topics = {c.topic: c.msgcount for c in reader.connections}
+    assert topics == {'/points': 5, '/ground_truth': 5, '/chatter': 3}
+
+
+def test_ground_truth_from_tum_file_is_interpolated_to_scan_stamps(tmp_path, small_seq):
+    bag = write_sequence(tmp_path / 'b', replace(small_seq, gt=None))
+    keep = np.r_[0:len(small_seq):3, len(small_seq) - 1]
+    write_tum(tmp_path / 'gt.tum', Trajectory(small_seq.gt.stamps_ns[keep],
+                                              small_seq.gt.poses[keep]))
+    seq = read_sequence(bag, ground_truth=GroundTruthSource(file=tmp_path / 'gt.tum'))
+    np.testing.assert_array_equal(seq.gt.stamps_ns, small_seq.stamps_ns)
+    error = np.linalg.norm(seq.gt.positions - small_seq.gt.positions, axis=1)
+    assert error[keep].max() < 1e-6 and 0 < error.max() < 0.1  # smooth path: lerp is close
+
+
+def test_read_trajectory_from_bag(small_bag, small_seq):
+    traj = read_trajectory(small_bag, '/ground_truth')
+    np.testing.assert_allclose(traj.poses, small_seq.gt.poses, atol=1e-9)
+
+
+def _message(err) -> str:
+    return str(err.value)
+
+
+def test_missing_bag(tmp_path):
+    with pytest.raises(SequenceError, match='no such bag'):
+        read_sequence(tmp_path / 'nope')
+
+
+def test_unknown_topic_lists_the_topics(small_bag):
+    with pytest.raises(SequenceError) as err:
+        read_sequence(small_bag, '/velodyne_points')
+    assert "/velodyne_points" in _message(err) and '/points' in _message(err)
+
+
+def test_wrong_message_type(small_bag):
+    with pytest.raises(SequenceError, match='has type nav_msgs/msg/Odometry'):
+        read_sequence(small_bag, '/ground_truth')
+
+
+def test_corrupt_metadata(tmp_path, small_bag):
+    bag = tmp_path / 'bad'
+    shutil.copytree(small_bag, bag)
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: [unclosed')
+    with pytest.raises(SequenceError, match=str(bag)):
+        read_sequence(bag)
+
+
+def test_truncated_db3(tmp_path, small_bag):
+    bag = tmp_path / 'trunc'
+    shutil.copytree(small_bag, bag)
+    db = next(bag.glob('*.db3'))
+    db.write_bytes(db.read_bytes()[:len(db.read_bytes()) // 3])
+    with pytest.raises(SequenceError, match='bag'):
+        read_sequence(bag)
+
+
+def test_non_increasing_header_stamps(tmp_path, small_seq):
+    """Receive order is fine, but header stamps go backwards: the scans are unusable."""
+    bag = tmp_path / 'stamps'
+    with Writer(bag, version=9) as writer:
+        conn = writer.add_connection('/points', CLOUD_TYPE, typestore=TYPESTORE)
+        for i, stamp in enumerate([3, 2, 5]):
+            msg = cloud_message(small_seq.clouds[i], stamp * 10**8, 'lidar', ROSBAGS_MSGS)
+            writer.write(conn, i + 1, TYPESTORE.serialize_cdr(msg, CLOUD_TYPE))
+    with pytest.raises(SequenceError, match='not increasing at scan 1'):
+        read_sequence(bag)
+
+
+def test_ground_truth_not_covering_the_scans(tmp_path, small_seq):
+    short = Trajectory(small_seq.gt.stamps_ns[:10], small_seq.gt.poses[:10])
+    write_tum(tmp_path / 'gt.tum', short)
+    with pytest.raises(SequenceError, match='ground truth covers'):
+        read_sequence(write_sequence(tmp_path / 'b', replace(small_seq, gt=None)),
+                      ground_truth=GroundTruthSource(file=tmp_path / 'gt.tum'))
+
+
+def test_refuses_to_overwrite(small_bag, small_seq):
+    with pytest.raises(SequenceError, match='already exists'):
+        write_sequence(small_bag, small_seq)

@@ -1,0 +1,108 @@
+"""The simulator: deterministic, real beam layouts, consistent worlds, a useful test bed."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from kiss_icp.config import KISSConfig
+from kiss_icp.kiss_icp import KissICP
+from scipy.spatial import cKDTree
+
+from lidartune_ros import pointcloud
+from lidartune_ros.metrics import evaluate
+from lidartune_ros.simulate import SCANNERS, SCENE_SPEED, scan, sensor_poses, simulate
+from lidartune_ros.simulate.motion import car_path, kitti_path
+from lidartune_ros.simulate.world import make_world
+from lidartune_ros.trajectory import Trajectory
+from conftest import ROOT
+
+KITTI = ROOT.parent / 'shared' / 'data' / 'kitti_trajectories'
+
+
+def test_same_seed_same_bag_other_seed_other_bag():
+    a, b, c = (simulate('vlp16', 'forest', 3, seed=s) for s in (1, 1, 2))
+    assert all(x.tobytes() == y.tobytes() for x, y in zip(a.clouds, b.clouds))
+    assert a.clouds[0].tobytes() != c.clouds[0].tobytes()
+
+
+@pytest.mark.parametrize('sensor,beams,top,bottom', [('vlp16', 16, 15.0, -15.0),
+                                                     ('hdl64', 64, 2.0, -24.8),
+                                                     ('os1-128', 128, 22.5, -22.5)])
+def test_beam_layout_and_sweep_time(sensor, beams, top, bottom):
+    seq = simulate(sensor, 'urban', 1, seed=0)
+    cloud = seq.clouds[0]
+    assert SCANNERS[sensor].n_beams == beams
+    xyz = pointcloud.xyz(cloud)
+    elevation = np.degrees(np.arctan2(xyz[:, 2], np.hypot(xyz[:, 0], xyz[:, 1])))
+    for ring, expected in ((0, top), (beams - 1, bottom)):
+        sel = cloud['ring'] == ring
+        assert sel.any(), f'no return on ring {ring}'
+        assert abs(np.median(elevation[sel]) - expected) < 0.1
+    assert cloud['t'].min() >= -0.1 - 1e-6 and cloud['t'].max() <= 0.0
+    assert set(cloud.dtype.names) == {'x', 'y', 'z', 'intensity', 'ring', 't'}
+
+
+def _world_points(scanner, world, path, end_s, seed):
+    """A noise-free sweep, each point moved to the world with the pose at its firing time."""
+    cloud = scan(replace(scanner, range_noise=0.0, dropout=0.0), world, path, end_s,
+                 np.random.default_rng(seed))
+    poses = sensor_poses(path, world, end_s + cloud['t'].astype(float))
+    return np.einsum('nij,nj->ni', poses[:, :3, :3], pointcloud.xyz(cloud)) + poses[:, :3, 3]
+
+
+@pytest.mark.parametrize('scene', ['urban', 'forest', 'highway', 'corridor'])
+def test_every_return_lies_on_the_static_world(scene):
+    rng = np.random.default_rng(7)
+    path = car_path(2.0, SCENE_SPEED[scene], rng)
+    world = make_world(scene, path.xy, rng)
+    first, later = (_world_points(SCANNERS['vlp16'], world, path, t, 1) for t in (0.2, 1.0))
+    for points in (first, later):
+        above = points[:, 2] - world.terrain.height(points[:, 0], points[:, 1])
+        on_ground = np.abs(above) < 0.05  # ground solver tolerance, below the range noise
+        assert on_ground.mean() > 0.05
+        assert (above[~on_ground] > 0).all(), 'a return below the terrain'
+    # the same surfaces seen from two poses 0.8 s apart: near neighbours across sweeps
+    dist, _ = cKDTree(first).query(later, distance_upper_bound=1.0)
+    assert np.median(dist[np.isfinite(dist)]) < 0.35
+
+
+def test_motion_during_the_sweep_distorts_the_cloud():
+    """Without the per-point firing poses (no deskew) the sweep does not fit the world."""
+    rng = np.random.default_rng(3)
+    path = car_path(1.0, 15.0, rng)
+    world = make_world('urban', path.xy, rng)
+    cloud = scan(replace(SCANNERS['vlp16'], range_noise=0.0, dropout=0.0), world, path, 0.5,
+                 np.random.default_rng(0))
+    xyz = pointcloud.xyz(cloud)
+    end = sensor_poses(path, world, np.array([0.5]))[0]
+    skewed = xyz @ end[:3, :3].T + end[:3, 3]
+    firing = sensor_poses(path, world, 0.5 + cloud['t'].astype(float))
+    exact = np.einsum('nij,nj->ni', firing[:, :3, :3], xyz) + firing[:, :3, 3]
+    shift = np.linalg.norm(skewed - exact, axis=1)
+    assert shift.max() == pytest.approx(15.0 * 0.1, rel=0.1)  # a full sweep of motion
+    assert np.median(shift) > 0.5
+
+
+def test_kiss_icp_tracks_an_urban_hdl64_sequence_with_a_plausible_error():
+    seq = simulate('hdl64', 'urban', 80, seed=3)
+    config = KISSConfig()
+    config.mapping.voxel_size = 1.0
+    odometry, poses = KissICP(config), []
+    for cloud in seq.clouds:
+        odometry.register_frame(pointcloud.xyz(cloud), cloud['t'].astype(float))
+        poses.append(odometry.last_pose.copy())
+    est = Trajectory(seq.stamps_ns, np.array(poses))
+    error = evaluate('kitti', seq.gt, est, lengths=[10, 20, 30, 40]).value
+    assert 0.1 < error < 3.0
+
+
+@pytest.mark.skipif(not (KITTI / '00.txt').is_file(), reason='no shared KITTI trajectories')
+def test_kitti_trajectory_drives_the_sensor_along_real_motion():
+    path = kitti_path(KITTI / '00.txt', 100, 20)
+    assert path.x[0] == 0 and path.y[0] == 0 and path.yaw[0] == pytest.approx(0)
+    speed = np.hypot(np.diff(path.x), np.diff(path.y)) / 0.1
+    assert 3.0 < np.median(speed) < 20.0  # a car in town
+    assert np.median(np.abs(np.arctan2(np.diff(path.y), np.diff(path.x)) - path.yaw[1:])) < 0.1
+    seq = simulate('vlp16', 'urban', 5, trajectory=KITTI / '00.txt', start=100)
+    np.testing.assert_allclose(seq.gt.positions[:, :2],
+                               np.column_stack(path.at(seq.stamps_ns * 1e-9)[:2]), atol=1e-9)
