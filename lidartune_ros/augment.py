@@ -71,7 +71,10 @@ def add_range_noise(xyz: np.ndarray, rng: np.random.Generator, sigma: float) -> 
 
 
 def transform_points(xyz: np.ndarray, transform: np.ndarray) -> np.ndarray:
-    return xyz @ transform[:3, :3].T + transform[:3, 3]
+    """``R @ p + t`` per point, without BLAS (whose kernels round by memory alignment)."""
+    rot, trans = transform[:3, :3], transform[:3, 3]
+    return np.column_stack([xyz[:, 0] * rot[i, 0] + xyz[:, 1] * rot[i, 1] + xyz[:, 2] * rot[i, 2]
+                            + trans[i] for i in range(3)])
 
 
 def keep_mask(points: np.ndarray, xyz: np.ndarray, cfg: AugmentConfig,

@@ -90,7 +90,7 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
 
 
 def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
-            samples: int = 4, refinements: int = 4) -> np.ndarray:
+            samples: int = 4, refinements: int = 6) -> np.ndarray:
     """Horizontal distance to the terrain along each ray (C, B), inf when missed.
 
     The terrain stays within +-A of its plane, which brackets the first crossing; it is found

@@ -1,0 +1,123 @@
+"""Augmentation perturbs but never corrupts: world geometry, fields and time stay consistent."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from lidartune_ros import pointcloud
+from lidartune_ros.augment import (AugmentConfig, add_range_noise, augmented_copies,
+                                   augmented_copy, random_transforms, reverse)
+from lidartune_ros.errors import ConfigError
+
+NO_NOISE = AugmentConfig(copies=4, range_noise=0.0)
+
+
+def same_points(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal dtype and field values (padding bytes between fields carry no data)."""
+    return a.dtype == b.dtype and all(np.array_equal(a[n], b[n]) for n in a.dtype.names)
+
+
+def _world(seq, i):
+    pose = seq.gt.poses[i]
+    return pointcloud.xyz(seq.clouds[i]) @ pose[:3, :3].T + pose[:3, 3]
+
+
+def test_transform_keeps_world_geometry_exactly_without_noise(small_seq):
+    copy = augmented_copy(small_seq, NO_NOISE, 0)
+    assert not NO_NOISE.is_reversed(0)
+    for i in range(len(small_seq)):
+        moved = np.linalg.norm(pointcloud.xyz(copy.clouds[i]) - pointcloud.xyz(small_seq.clouds[i]),
+                               axis=1)
+        assert moved.max() > 1e-4  # the cloud itself did move
+        np.testing.assert_allclose(_world(copy, i), _world(small_seq, i), atol=2e-5)
+
+
+def test_with_noise_world_points_differ_only_along_the_rays(small_seq):
+    copy = augmented_copy(small_seq, AugmentConfig(), 1)
+    diff = np.linalg.norm(_world(copy, 3) - _world(small_seq, 3), axis=1)
+    assert 0.015 < np.std(diff) < 0.03 and diff.max() < 0.2
+
+
+def test_range_noise_sigma_on_a_million_points():
+    rng = np.random.default_rng(0)
+    xyz = rng.uniform(-50, 50, (1_200_000, 3))
+    noisy = add_range_noise(xyz, rng, 0.025)
+    residual = np.linalg.norm(noisy, axis=1) - np.linalg.norm(xyz, axis=1)
+    assert abs(np.std(residual) / 0.025 - 1.0) < 0.05
+    cross = np.cross(noisy, xyz) / np.linalg.norm(xyz, axis=1, keepdims=True)
+    assert np.abs(cross).max() < 1e-6  # along the ray only
+
+
+def test_random_transform_statistics():
+    transforms = random_transforms(np.random.default_rng(1), 200_000, 0.05, 0.25)
+    trans = np.linalg.norm(transforms[:, :3, 3], axis=1)
+    angle = np.degrees(np.arccos(np.clip((np.trace(transforms[:, :3, :3], axis1=1, axis2=2)
+                                          - 1) / 2, -1, 1)))
+    # |N(0, s)| has mean s*sqrt(2/pi)
+    assert trans.mean() == pytest.approx(0.05 * np.sqrt(2 / np.pi), rel=0.02)
+    assert angle.mean() == pytest.approx(0.25 * np.sqrt(2 / np.pi), rel=0.02)
+
+
+def test_reverse_twice_is_the_identity(small_seq):
+    twice = reverse(reverse(small_seq))
+    assert np.array_equal(twice.stamps_ns, small_seq.stamps_ns)
+    for a, b in zip(twice.clouds, small_seq.clouds):
+        for name in a.dtype.names:
+            if name == 't':  # mirrored twice in float32: equal to rounding
+                np.testing.assert_allclose(a[name], b[name], atol=1e-7)
+            else:
+                assert np.array_equal(a[name], b[name])
+    # the deskew reference moves a sweep back and forth; the ends are clipped to the data
+    np.testing.assert_allclose(twice.gt.poses[2:-2], small_seq.gt.poses[2:-2], atol=2e-3)
+
+
+def test_reversed_motion_is_the_inverse_of_the_forward_motion(small_seq):
+    back = reverse(small_seq)
+    n = len(small_seq)
+    assert np.all(np.diff(back.stamps_ns) > 0)
+    fwd = np.linalg.inv(small_seq.gt.poses[:-1]) @ small_seq.gt.poses[1:]
+    rev = np.linalg.inv(back.gt.poses[:-1]) @ back.gt.poses[1:]
+    # reversed frame k holds original frame n-1-k, referenced a sweep earlier (its old start):
+    # reversed step k (k >= 1) undoes forward step n-3-k
+    for k in range(1, n - 2):
+        np.testing.assert_allclose(rev[k], np.linalg.inv(fwd[n - 3 - k]), atol=2e-3)
+    t_fwd, t_back = small_seq.clouds[4]['t'], back.clouds[n - 5]['t']
+    np.testing.assert_allclose(t_back, t_fwd.min() + t_fwd.max() - t_fwd, atol=1e-7)
+    assert np.array_equal(back.clouds[n - 5]['ring'], small_seq.clouds[4]['ring'])
+
+
+def test_fields_dtype_and_point_step_survive(small_seq):
+    for copy in augmented_copies(small_seq, AugmentConfig()):
+        for a in copy.clouds:
+            assert a.dtype == small_seq.clouds[0].dtype
+        assert copy.gt is not None and len(copy) == len(small_seq)
+    copy = augmented_copy(small_seq, NO_NOISE, 0)
+    assert np.array_equal(copy.clouds[2]['ring'], small_seq.clouds[2]['ring'])
+    assert np.array_equal(copy.clouds[2]['intensity'], small_seq.clouds[2]['intensity'])
+
+
+def test_deterministic_per_sequence_copy_and_seed(small_seq):
+    cfg = AugmentConfig()
+    for copy in (0, 2):
+        a, b = augmented_copy(small_seq, cfg, copy), augmented_copy(small_seq, cfg, copy)
+        c = augmented_copy(small_seq, replace(cfg, seed=1), copy)
+        assert all(same_points(x, y) for x, y in zip(a.clouds, b.clouds))
+        assert np.array_equal(a.gt.poses, b.gt.poses)
+        assert not same_points(a.clouds[0], c.clouds[0])
+    assert [s.name for s in augmented_copies(small_seq, cfg)] == [
+        'small_aug0', 'small_aug1', 'small_aug2_rev', 'small_aug3_rev']
+
+
+def test_extras_dropout_sectors_rings_range(small_seq):
+    cfg = AugmentConfig(copies=1, range_noise=0, dropout=0.3, erase_sectors=2,
+                        erase_sector_deg=45, keep_every_ring=2, max_range=30.0)
+    out = augmented_copy(small_seq, cfg, 0)
+    n_in, n_out = len(small_seq.clouds[0]), len(out.clouds[0])
+    assert n_out < 0.5 * 0.7 * n_in * (270 / 360) * 1.1
+    assert (out.clouds[0]['ring'] % 2 == 0).all()
+
+
+def test_bad_knob_names_the_key():
+    with pytest.raises(ConfigError, match='augmentation.reverse_fraction'):
+        AugmentConfig(reverse_fraction=1.5)
