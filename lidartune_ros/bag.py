@@ -239,6 +239,8 @@ def _carried_records(writer: Writer, source: Path, skip: set[str]) -> Iterator[t
     reader = _open(source)
     try:
         conns = [c for c in reader.connections if c.topic not in skip]
+        if not conns:  # (rosbags reads every connection when given none)
+            return
         out = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data,
                                            rihs01=c.digest, typestore=TYPESTORE)
                for c in conns}

@@ -198,6 +198,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def one_line(err: Exception) -> str:
+    """The error message on one line (library messages may span several)."""
+    return ' '.join(str(err).split())
+
+
 def _split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
     if '--ros-args' in argv:
         i = argv.index('--ros-args')
@@ -214,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except LidartuneError as err:
-        print(f'lidartune: error: {err}', file=sys.stderr)
+        print(f'lidartune: error: {one_line(err)}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
@@ -231,5 +236,5 @@ def tuner_main(argv: list[str] | None = None) -> int:
     try:
         return tune(argv)
     except LidartuneError as err:
-        print(f'tuner: error: {err}', file=sys.stderr)
+        print(f'tuner: error: {one_line(err)}', file=sys.stderr)
         return 2

@@ -1,5 +1,6 @@
 """The black box: the odometry node's process and its ROS parameter services."""
 
+import ctypes
 import os
 import shutil
 import signal
@@ -22,6 +23,7 @@ from std_srvs.srv import Trigger
 from lidartune_ros.config import TargetConfig
 from lidartune_ros.errors import NodeError
 
+PR_SET_PDEATHSIG = 1
 TYPE_NAMES = {ParameterType.PARAMETER_BOOL: 'bool', ParameterType.PARAMETER_INTEGER: 'integer',
               ParameterType.PARAMETER_DOUBLE: 'double', ParameterType.PARAMETER_STRING: 'string'}
 
@@ -55,6 +57,14 @@ def params_file(node_name: str, values: Mapping[str, Any], directory: Path) -> P
     return path
 
 
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM when the tuner dies, even by SIGKILL (Linux only)."""
+    try:
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:
+        pass
+
+
 class NodeProcess:
     """A node started from an argument list (never a shell), in its own process group."""
 
@@ -66,7 +76,7 @@ class NodeProcess:
         self._log = open(log_path, 'ab') if log_path else subprocess.DEVNULL
         self.proc = subprocess.Popen([exe, *command[1:]], env=dict(env), stdin=subprocess.DEVNULL,
                                      stdout=self._log, stderr=subprocess.STDOUT,
-                                     start_new_session=True)
+                                     start_new_session=True, preexec_fn=_die_with_parent)
 
     def alive(self) -> bool:
         return self.proc.poll() is None

@@ -63,3 +63,22 @@ def wait_for(predicate, timeout: float = 20.0, every: float = 0.1) -> bool:
 
 def rng(seed: int = 0) -> np.random.Generator:
     return np.random.default_rng(seed)
+
+
+@pytest.fixture(scope='session')
+def ros_node():
+    """An rclpy node of the test process, with its executor (loopback profile applied)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    rclpy.init()
+    node = Node('lidartune_test_client')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+NODE_COMMAND = ['lidartune', 'kiss-icp-node', '--ros-args', '-r', 'pointcloud_topic:=/points',
+                '-p', 'registration.max_num_threads:=1']

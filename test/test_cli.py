@@ -1,0 +1,82 @@
+"""The command line: bad input is one clear line and exit code 2, with nothing left behind."""
+
+import json
+import shutil
+
+import pytest
+
+from lidartune_ros.trajectory import write_tum
+from conftest import cli
+
+
+def _one_error_line(result, *needles):
+    assert result.returncode == 2, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, result.stderr
+    assert 'Traceback' not in result.stderr
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+
+
+def test_simulate_writes_a_bag(tmp_path):
+    out = tmp_path / 'sim'
+    result = cli('simulate', str(out), '--frames', '3', '--sensor', 'vlp16', '--storage', 'mcap')
+    assert result.returncode == 0, result.stderr
+    assert (out / 'metadata.yaml').is_file() and list(out.glob('*.mcap'))
+
+
+def test_evaluate_json_keys(tmp_path, small_seq):
+    write_tum(tmp_path / 'gt.tum', small_seq.gt)
+    result = cli('evaluate', '--gt', str(tmp_path / 'gt.tum'), '--est', str(tmp_path / 'gt.tum'),
+                 '--lengths', '5,10', '--json')
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    for key in ('metric', 'value', 't_err_pct', 'r_err_deg_per_100m', 'n_segments',
+                'n_matched', 'n_missing'):
+        assert key in data
+    assert data['value'] == pytest.approx(0.0, abs=1e-9) and data['n_missing'] == 0
+
+
+def test_evaluate_from_bag_topic(small_bag):
+    result = cli('evaluate', '--gt', str(small_bag), '--est', str(small_bag),
+                 '--est-topic', '/ground_truth', '--metric', 'rpe')
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith('rpe: 0.0000 m')
+
+
+def test_augment_writes_named_copies_and_carries_topics(tmp_path, small_bag):
+    result = cli('augment', str(small_bag), str(tmp_path / 'aug'), '--copies', '2')
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in (tmp_path / 'aug').iterdir()) == ['small_aug0',
+                                                                    'small_aug1_rev']
+
+
+@pytest.mark.parametrize('case', ['missing_bag', 'no_topic', 'wrong_type', 'corrupt',
+                                  'short_path', 'empty_gt'])
+def test_bad_input_one_line_exit_2(tmp_path, small_bag, small_seq, case):
+    out = tmp_path / 'out'
+    if case == 'missing_bag':
+        result = cli('augment', str(tmp_path / 'nope'), str(out))
+        _one_error_line(result, 'nope', 'no such bag')
+    elif case == 'no_topic':
+        result = cli('augment', str(small_bag), str(out), '--cloud-topic', '/velodyne')
+        _one_error_line(result, '/velodyne', '/points')
+    elif case == 'wrong_type':
+        result = cli('augment', str(small_bag), str(out), '--cloud-topic', '/ground_truth')
+        _one_error_line(result, 'nav_msgs/msg/Odometry')
+    elif case == 'corrupt':
+        bag = tmp_path / 'corrupt'
+        shutil.copytree(small_bag, bag)
+        (bag / 'metadata.yaml').write_text(': : :\n- [')
+        _one_error_line(cli('augment', str(bag), str(out)), str(bag))
+    elif case == 'short_path':
+        write_tum(tmp_path / 'gt.tum', small_seq.gt)
+        result = cli('evaluate', '--gt', str(tmp_path / 'gt.tum'), '--est',
+                     str(tmp_path / 'gt.tum'))
+        _one_error_line(result, 'no KITTI segment fits')
+    elif case == 'empty_gt':
+        (tmp_path / 'gt.tum').write_text('')
+        result = cli('evaluate', '--gt', str(tmp_path / 'gt.tum'), '--est',
+                     str(tmp_path / 'gt.tum'))
+        _one_error_line(result, 'empty')
+    assert not out.exists() or not any(out.iterdir()), 'partial output left behind'

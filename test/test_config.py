@@ -1,0 +1,58 @@
+"""Strict config loading: every error names the key and the file."""
+
+import pytest
+import yaml
+
+from lidartune_ros.config import load_config, parse_config
+from lidartune_ros.errors import ConfigError
+
+MINIMAL = {'data': {'train': ['bags/a']}}
+
+
+def _with(**sections):
+    return {**MINIMAL, **sections}
+
+
+def test_defaults_and_paths_relative_to_the_file(tmp_path):
+    path = tmp_path / 'c.yaml'
+    path.write_text(yaml.safe_dump(_with(parameters={
+        'mapping.voxel_size': {'type': 'float', 'low': 0.2, 'high': 2}})))
+    cfg = load_config(path)
+    assert cfg.resolve(cfg.data.train[0]) == tmp_path / 'bags' / 'a'
+    assert cfg.parameters['mapping.voxel_size'].high == 2.0
+    assert cfg.augmentation.copies == 0 and cfg.study.sampler.type == 'tpe'
+    assert cfg.objective.lengths == [100, 200, 300, 400, 500, 600, 700, 800]
+
+
+def test_paper_augmentation_defaults_from_copies_alone():
+    cfg = parse_config(_with(augmentation={'copies': 4}))
+    aug = cfg.augmentation
+    assert (aug.copies, aug.range_noise, aug.trans_noise, aug.rot_noise_deg,
+            aug.reverse_fraction) == (4, 0.025, 0.05, 0.25, 0.5)
+
+
+@pytest.mark.parametrize('data,key', [
+    (_with(studdy={}), 'studdy: unknown key'),
+    (_with(study={'n_trial': 3}), 'study.n_trial: unknown key'),
+    (_with(study={'n_trials': 'ten'}), 'study.n_trials: expected int'),
+    (_with(objective={'metric': 'rmse'}), 'objective.metric: must be one of'),
+    (_with(target={'mode': 'respawn'}), 'target.command'),
+    (_with(parameters={'a': {'type': 'float', 'low': 2, 'high': 1}}), 'parameters.a: low'),
+    (_with(parameters={'a': {'type': 'float'}}), 'parameters.a: float parameters need'),
+    (_with(parameters={'a': {'type': 'complex'}}), 'parameters.a.type'),
+    (_with(parameters={'a': {'type': 'float', 'low': 0, 'high': 1, 'log': True}}),
+     'parameters.a: log scale'),
+    (_with(replay={'scan_timeout_s': 'x'}), 'replay.scan_timeout_s: expected a number'),
+    ({'data': {}}, 'data.train'),
+    (_with(augmentation={'copies': -2}), 'augmentation.copies'),
+])
+def test_errors_name_the_key(data, key):
+    with pytest.raises(ConfigError, match=key.replace('.', r'\.')):
+        parse_config(data)
+
+
+def test_yaml_syntax_error_names_file_and_line(tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('study:\n  name: [unclosed\n')
+    with pytest.raises(ConfigError, match=r'bad\.yaml: line \d+ YAML syntax error'):
+        load_config(path)

@@ -1,0 +1,86 @@
+"""The bundled KISS-ICP node, driven through real ROS services from another process."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from lidartune_ros.config import TargetConfig
+from lidartune_ros.errors import NodeError
+from lidartune_ros.replay import LockstepPlayer
+from lidartune_ros.rosenv import is_loopback_environment, ros_environment
+from lidartune_ros.target import Target
+from conftest import NODE_COMMAND
+
+
+@pytest.fixture(scope='module')
+def target(ros_node, tmp_path_factory):
+    cfg = TargetConfig(node='/kiss_icp_node', command=NODE_COMMAND)
+    target = Target(ros_node, cfg, ros_environment(), tmp_path_factory.mktemp('node'))
+    target.start()
+    yield target
+    target.stop()
+
+
+@pytest.fixture(scope='module')
+def player(ros_node):
+    return LockstepPlayer(ros_node, '/points', '/kiss/odometry', scan_timeout_s=10.0)
+
+
+def test_node_process_runs_with_the_loopback_environment(target):
+    environ = (f'/proc/{target.process.proc.pid}/environ')
+    with open(environ, 'rb') as f:
+        env = dict(item.split('=', 1) for item in f.read().decode().split('\0') if '=' in item)
+    assert is_loopback_environment(env)
+
+
+def test_parameters_are_described_with_ranges(target):
+    info = target.describe()
+    for name in ('data.max_range', 'data.min_range', 'data.deskew', 'mapping.voxel_size',
+                 'mapping.max_points_per_voxel', 'adaptive_threshold.initial_threshold',
+                 'adaptive_threshold.min_motion_th', 'registration.max_num_iterations',
+                 'registration.convergence_criterion', 'registration.max_num_threads',
+                 'base_frame', 'lidar_odom_frame'):
+        assert name in info, name
+    voxel = info['mapping.voxel_size']
+    assert voxel.type == 'double' and voxel.value == 1.0 and voxel.low < 1.0 < voxel.high
+    assert info['mapping.max_points_per_voxel'].type == 'integer'
+    assert info['mapping.max_points_per_voxel'].low is not None
+    assert info['data.deskew'].type == 'bool' and info['base_frame'].read_only
+    assert info['registration.max_num_threads'].value == 1  # from the command line
+
+
+def test_bad_values_are_rejected_with_a_reason(target):
+    with pytest.raises(NodeError, match='min_range must be below'):
+        target.set({'data.max_range': 10.0, 'data.min_range': 20.0})
+    with pytest.raises(NodeError, match='rejected'):
+        target.set({'mapping.voxel_size': 50.0})  # outside the declared range
+    assert target.get(['mapping.voxel_size'])['mapping.voxel_size'] == 1.0
+
+
+def test_one_odometry_per_cloud_with_the_same_stamps(target, player, small_seq):
+    target.reset()
+    result = player.play(small_seq, alive=target.alive)
+    assert result.n_missing == 0
+    assert np.array_equal(result.trajectory.stamps_ns, small_seq.stamps_ns)
+    gt = small_seq.gt.relative_to_first()
+    end_error = np.linalg.norm(result.trajectory.positions[-1] - gt.positions[-1])
+    assert end_error < 0.05 * np.linalg.norm(gt.positions[-1])
+
+
+def test_set_and_reset_changes_behaviour(target, player, small_seq):
+    short = replace(small_seq, stamps_ns=small_seq.stamps_ns[:12], clouds=small_seq.clouds[:12],
+                    gt=None)
+    target.set({'mapping.voxel_size': 1.0})
+    target.reset()
+    base = player.play(short, alive=target.alive).trajectory
+    target.set({'mapping.voxel_size': 3.0})
+    same = player.play(short, alive=target.alive).trajectory  # no reset yet: continues
+    target.reset()
+    coarse = player.play(short, alive=target.alive).trajectory
+    assert not np.allclose(coarse.poses, base.poses, atol=1e-6)
+    assert not np.allclose(same.poses[0], base.poses[0], atol=1e-3)  # map kept, not reset
+    target.set({'mapping.voxel_size': 1.0})
+    target.reset()
+    again = player.play(short, alive=target.alive).trajectory
+    np.testing.assert_allclose(again.poses, base.poses, atol=1e-9)  # reset restores it

@@ -1,0 +1,117 @@
+"""End to end: tune the bundled node on tiny simulated bags, live and respawn."""
+
+import csv
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import optuna
+import pytest
+import yaml
+
+from lidartune_ros.config import TargetConfig
+from lidartune_ros.rosenv import ros_environment
+from lidartune_ros.target import Target
+from conftest import NODE_COMMAND, cli
+
+SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.3, 'high': 2.0},
+         'adaptive_threshold.initial_threshold': {'type': 'float', 'low': 0.5, 'high': 4.0,
+                                                  'log': True},
+         'mapping.max_points_per_voxel': {'type': 'int', 'low': 5, 'high': 40},
+         'data.deskew': {'type': 'bool'}}
+
+
+def _config(tmp_path: Path, train: Path, test: Path, mode: str, n_trials: int) -> Path:
+    cfg = {'study': {'name': f'e2e_{mode}', 'n_trials': n_trials,
+                     'sampler': {'type': 'tpe', 'seed': 0, 'n_startup_trials': 2}},
+           'target': {'node': '/kiss_icp_node', 'mode': mode, 'command': NODE_COMMAND},
+           'parameters': SPACE, 'fixed': {'data.max_range': 100},
+           'data': {'train': [str(train)], 'test': [str(test)]},
+           'augmentation': {'copies': 1 if mode == 'live' else 0, 'seed': 0},
+           'objective': {'metric': 'kitti', 'lengths': [5, 10, 15]}}
+    path = tmp_path / f'{mode}.yaml'
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def _trials(out: Path) -> list[dict]:
+    with open(out / 'trials.csv') as f:
+        return list(csv.DictReader(f))
+
+
+def test_live_mode_tunes_resumes_and_writes_loadable_best_params(tmp_path, small_bag, test_bag,
+                                                                 ros_node):
+    config, out = _config(tmp_path, small_bag, test_bag, 'live', 4), tmp_path / 'out'
+    result = cli('tune', str(config), '--out', str(out), timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    trials = _trials(out)
+    assert [t['state'] for t in trials] == ['COMPLETE'] * 4
+    baseline = trials[0]
+    assert float(baseline['mapping.voxel_size']) == 1.0  # the node's own defaults
+    assert float(baseline['adaptive_threshold.initial_threshold']) == 2.0
+    assert baseline['data.deskew'] == 'True'
+    best = min(float(t['value']) for t in trials)
+    assert best <= float(baseline['value'])
+    summary = (out / 'summary.md').read_text()
+    assert '| small | train |' in summary and '| small_test | test |' in summary
+    assert (out / 'trajectories' / 'small_test_best.tum').is_file()
+
+    # best_params.yaml is a params file the node loads
+    params = yaml.safe_load((out / 'best_params.yaml').read_text())
+    values = params['kiss_icp_node']['ros__parameters']
+    target = Target(ros_node, TargetConfig(command=NODE_COMMAND), ros_environment(), tmp_path)
+    try:
+        target.start()
+        target.describe()
+        target.start(values)
+        target.verify(values)
+    finally:
+        target.stop()
+
+    # rerunning the same command with a larger total resumes the study
+    study = optuna.load_study(study_name='e2e_live', storage=f'sqlite:///{out / "study.db"}')
+    first_values = [t.value for t in study.trials]
+    result = cli('tune', str(config), '--out', str(out), '--n-trials', '6', timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    study = optuna.load_study(study_name='e2e_live', storage=f'sqlite:///{out / "study.db"}')
+    assert len(study.trials) == 6 and [t.value for t in study.trials[:4]] == first_values
+
+
+def test_respawn_mode_through_the_ros_executable(tmp_path, small_bag, test_bag):
+    """``ros2 run lidartune_ros tuner --ros-args -p config:=FILE`` in respawn mode."""
+    config, out = _config(tmp_path, small_bag, test_bag, 'respawn', 3), tmp_path / 'out'
+    exe = shutil.which('tuner') or str(Path(sys.executable).parent / 'tuner')
+    result = subprocess.run([exe, '--ros-args', '-p', f'config:={config}', '-p', f'out:={out}'],
+                            capture_output=True, text=True, timeout=600, env=ros_environment())
+    assert result.returncode == 0, result.stderr[-3000:]
+    trials = _trials(out)
+    assert [t['state'] for t in trials] == ['COMPLETE'] * 3
+    assert float(trials[0]['mapping.voxel_size']) == 1.0
+    assert min(float(t['value']) for t in trials) <= float(trials[0]['value'])
+
+
+def test_search_space_problems_are_listed_before_any_trial(tmp_path, small_bag, test_bag):
+    config = _config(tmp_path, small_bag, test_bag, 'live', 2)
+    data = yaml.safe_load(config.read_text())
+    data['parameters']['mapping.voxel_sise'] = {'type': 'float', 'low': 0.1, 'high': 1.0}
+    data['parameters']['mapping.voxel_size'] = {'type': 'float', 'low': 0.001, 'high': 2.0}
+    data['parameters']['base_frame'] = {'type': 'categorical', 'choices': ['a', 'b']}
+    config.write_text(yaml.safe_dump(data))
+    out = tmp_path / 'out'
+    result = cli('tune', str(config), '--out', str(out), timeout=300)
+    assert result.returncode == 2
+    message = result.stderr.strip().splitlines()[-1]
+    for needle in ('mapping.voxel_sise: /kiss_icp_node has no such parameter',
+                   'outside the node range', 'base_frame: read-only'):
+        assert needle in message
+    assert not (out / 'trials.csv').exists()
+    if (out / 'study.db').exists():
+        assert not optuna.get_all_study_summaries(f'sqlite:///{out / "study.db"}')
+
+
+@pytest.fixture(autouse=True)
+def _no_stray_nodes():
+    yield
+    leftover = subprocess.run(['pgrep', '-f', 'kiss-icp-node'], capture_output=True, text=True)
+    assert leftover.stdout.strip() == '', 'a node process outlived its tuner'
