@@ -32,6 +32,7 @@ setup(
         'rosbags>=0.11,<0.12',
         'evo>=1.30',
         'kiss-icp>=1.2',
+        'small_gicp>=1.0',
         'ros-jazzy-rclpy',
         'ros-jazzy-common-interfaces',
         'ros-jazzy-rmw-fastrtps-cpp',

@@ -77,13 +77,21 @@ def _read_traj(path: str, topic: str, times: str | None):
 
 def _evaluate(args: argparse.Namespace) -> int:
     from lidartune_ros.metrics import evaluate
-    gt = _read_traj(args.gt, args.gt_topic, args.gt_times)
     est = _read_traj(args.est, args.est_topic, args.est_times)
-    lengths = [float(v) for v in args.lengths.split(',')] if args.lengths else None
-    options = {'lengths': lengths} if lengths else {}
-    if args.metric in ('rpe', 'ape'):
-        options = {'align': args.align, 'correct_scale': args.correct_scale}
-    result = evaluate(args.metric, gt, est, max_diff_ns=int(args.max_diff_ms * 1e6), **options)
+    if args.metric == 'drift':  # --gt is the bag whose first and last scans close the loop
+        from lidartune_ros import pointcloud
+        from lidartune_ros.bag import read_sequence
+        from lidartune_ros.drift import loop_drift
+        seq = read_sequence(args.gt, args.cloud_topic)
+        result = loop_drift(pointcloud.xyz(seq.clouds[0]), pointcloud.xyz(seq.clouds[-1]), est)
+    else:
+        gt = _read_traj(args.gt, args.gt_topic, args.gt_times)
+        lengths = [float(v) for v in args.lengths.split(',')] if args.lengths else None
+        options = {'lengths': lengths} if lengths else {}
+        if args.metric in ('rpe', 'ape'):
+            options = {'align': args.align, 'correct_scale': args.correct_scale}
+        result = evaluate(args.metric, gt, est, max_diff_ns=int(args.max_diff_ms * 1e6),
+                          **options)
     if args.json:
         print(json.dumps(result.as_dict(), indent=2))
     else:
@@ -167,7 +175,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('evaluate', help='score an estimated trajectory against ground truth')
     p.add_argument('--gt', required=True)
     p.add_argument('--est', required=True)
-    p.add_argument('--metric', choices=['kitti', 'rpe', 'ape'], default='kitti')
+    p.add_argument('--metric', choices=['kitti', 'rpe', 'ape', 'drift'], default='kitti',
+                   help='drift: --gt is the bag of a closed loop (first and last scans)')
+    p.add_argument('--cloud-topic', default='/points', help='drift: the scans in --gt')
     p.add_argument('--lengths', help='KITTI segment lengths, e.g. 100,200,300')
     p.add_argument('--json', action='store_true')
     p.add_argument('--gt-topic', default='/ground_truth')

@@ -72,7 +72,7 @@ class DataConfig:
 
 @dataclass(frozen=True)
 class ObjectiveConfig:
-    metric: str = 'kitti'           # kitti | rpe | ape
+    metric: str = 'kitti'           # kitti | rpe | ape | drift (no ground truth needed)
     lengths: list[float] = field(default_factory=lambda: list(KITTI_LENGTHS))
     aggregate: str = 'mean'         # mean | max
     max_diff_ms: float = 1.0        # stamp association tolerance
@@ -105,7 +105,7 @@ class TunerConfig:
 
 CHOICES = {'study.sampler.type': ('tpe', 'random'), 'target.mode': ('live', 'respawn'),
            'data.ground_truth.format': ('tum', 'kitti'),
-           'objective.metric': ('kitti', 'rpe', 'ape'), 'objective.aggregate': ('mean', 'max'),
+           'objective.metric': ('kitti', 'rpe', 'ape', 'drift'), 'objective.aggregate': ('mean', 'max'),
            'replay.mode': ('lockstep',)}
 PARAM_TYPES = ('float', 'int', 'bool', 'categorical')
 

@@ -7,7 +7,9 @@ from typing import Any
 
 import numpy as np
 
+from lidartune_ros import pointcloud
 from lidartune_ros.config import TunerConfig
+from lidartune_ros.drift import loop_drift
 from lidartune_ros.errors import MetricError, ReplayError
 from lidartune_ros.metrics import MetricResult, evaluate
 from lidartune_ros.replay import LockstepPlayer, ReplayResult, cloud_messages
@@ -42,6 +44,17 @@ def check_diverged(traj: Trajectory, max_step_m: float) -> None:
 
 def aggregate(values: list[float], how: str) -> float:
     return float(np.max(values) if how == 'max' else np.mean(values))
+
+
+def score_trajectory(cfg: TunerConfig, seq: Sequence, est: Trajectory) -> MetricResult:
+    """The objective's metric of ``est`` on ``seq``."""
+    obj = cfg.objective
+    if obj.metric == 'drift':
+        return loop_drift(pointcloud.xyz(seq.clouds[0]), pointcloud.xyz(seq.clouds[-1]), est)
+    if seq.gt is None:
+        raise MetricError(f'{seq.name}: no ground truth to score against')
+    return evaluate(obj.metric, seq.gt, est, lengths=obj.lengths,
+                    max_diff_ns=int(obj.max_diff_ms * 1e6))
 
 
 class Evaluator:
@@ -79,11 +92,7 @@ class Evaluator:
                               f'odometry (replay.max_missing_fraction = '
                               f'{self.cfg.replay.max_missing_fraction:g})')
         check_diverged(played.trajectory, self.cfg.replay.max_step_m)
-        if seq.gt is None:
-            raise MetricError(f'{seq.name}: no ground truth to score against')
-        obj = self.cfg.objective
-        result = evaluate(obj.metric, seq.gt, played.trajectory, lengths=obj.lengths,
-                          max_diff_ns=int(obj.max_diff_ms * 1e6))
+        result = score_trajectory(self.cfg, seq, played.trajectory)
         times = played.scan_times_s
         return SequenceScore(seq.name, result.value, result, played.trajectory,
                              played.n_missing, float(times.mean()) if len(times) else 0.0,

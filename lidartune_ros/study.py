@@ -34,7 +34,7 @@ class Data:
 def load_data(cfg: TunerConfig) -> Data:
     """Read every sequence of the config and make the augmented copies."""
     gt_cfg = cfg.data.ground_truth
-    source = GroundTruthSource(
+    source = None if cfg.objective.metric == 'drift' else GroundTruthSource(
         topic=None if gt_cfg.file else gt_cfg.topic,
         file=cfg.resolve(gt_cfg.file) if gt_cfg.file else None, format=gt_cfg.format,
         times=cfg.resolve(gt_cfg.times) if gt_cfg.times else None)

@@ -12,7 +12,7 @@ if [ ! -f "$STAMP" ]; then
   "$PYTHON" -m venv "$VENV"
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check --upgrade pip
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r "$ROOT/requirements.lock"
-  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e "$ROOT"
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps -e "$ROOT"
   rm -f "$VENV"/.lidartune-installed-*
   touch "$STAMP"
   echo "set-up done in $(( $(date +%s) - start )) s"

@@ -1,0 +1,41 @@
+"""Loop drift without ground truth: for sequences that end where they began.
+
+The last scan is registered to the first (small_gicp's GICP); the drift is the difference
+between that end-to-start pose and the odometry's own (the paper's real-world test).
+"""
+
+import numpy as np
+import small_gicp
+
+from lidartune_ros.errors import MetricError
+from lidartune_ros.metrics import MetricResult, rotation_angle
+from lidartune_ros.trajectory import Trajectory
+
+
+def register(source: np.ndarray, target: np.ndarray, initial_guess: np.ndarray) -> np.ndarray:
+    """Pose of ``source`` (N x 3) in the frame of ``target``, coarse to fine GICP."""
+    pose = np.asarray(initial_guess, dtype=np.float64)
+    for resolution, max_distance in ((0.5, 5.0), (0.25, 1.0)):
+        result = small_gicp.align(target, source, init_T_target_source=pose,
+                                  registration_type='GICP',
+                                  downsampling_resolution=resolution,
+                                  max_correspondence_distance=max_distance, num_threads=1)
+        if not result.converged:
+            raise MetricError('drift: registering the last scan to the first did not converge')
+        pose = result.T_target_source
+    return pose
+
+
+def loop_drift(first_scan: np.ndarray, last_scan: np.ndarray, est: Trajectory) -> MetricResult:
+    """Drift of ``est`` over a closed loop: trans [m] + rot [rad] (the paper's objective)."""
+    est.check('estimate')
+    if len(first_scan) < 100 or len(last_scan) < 100:
+        raise MetricError('drift: first and last scans need at least 100 points')
+    estimated = np.linalg.inv(est.poses[0]) @ est.poses[-1]
+    measured = register(last_scan, first_scan, np.eye(4))
+    error = np.linalg.inv(estimated) @ measured
+    trans = float(np.linalg.norm(error[:3, 3]))
+    rot = float(rotation_angle(error[:3, :3]))
+    return MetricResult('drift', trans + rot, 'm+rad', len(est), 0, 0, 0,
+                        {'trans_m': trans, 'rot_deg': float(np.degrees(rot)),
+                         'loop_gap_m': float(np.linalg.norm(measured[:3, 3]))})

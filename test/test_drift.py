@@ -1,0 +1,29 @@
+"""Loop drift without ground truth: register the last scan to the first."""
+
+import numpy as np
+import pytest
+
+from lidartune_ros import pointcloud
+from lidartune_ros.drift import loop_drift
+from lidartune_ros.errors import MetricError
+from lidartune_ros.trajectory import Trajectory
+
+
+def test_drift_is_the_odometry_error_over_the_loop(small_seq):
+    first, last = (pointcloud.xyz(small_seq.clouds[i]) for i in (0, 2))
+    truth = small_seq.gt.poses[[0, 2]]
+    exact = loop_drift(first, last, Trajectory(small_seq.stamps_ns[[0, 2]], truth))
+    assert exact.extra['trans_m'] < 0.05 and exact.extra['rot_deg'] < 0.2
+    assert exact.extra['loop_gap_m'] == pytest.approx(
+        np.linalg.norm(truth[1, :3, 3] - truth[0, :3, 3]), abs=0.05)
+    drifted = truth.copy()
+    drifted[1, :3, 3] += [0.4, -0.3, 0.0]  # the odometry overshot by 0.5 m
+    result = loop_drift(first, last, Trajectory(small_seq.stamps_ns[[0, 2]], drifted))
+    assert result.extra['trans_m'] == pytest.approx(0.5, abs=0.05)
+    assert result.value == pytest.approx(result.extra['trans_m']
+                                         + np.radians(result.extra['rot_deg']))
+
+
+def test_drift_needs_points(small_seq):
+    with pytest.raises(MetricError, match='at least 100 points'):
+        loop_drift(np.zeros((5, 3)), np.zeros((5, 3)), small_seq.gt)
