@@ -64,33 +64,46 @@ def random_transforms(rng: np.random.Generator, n: int, trans_sigma: float,
 
 
 def add_range_noise(xyz: np.ndarray, rng: np.random.Generator, sigma: float) -> np.ndarray:
-    """Move each point along its ray by r ~ N(0, sigma)."""
-    norm = np.linalg.norm(xyz, axis=1, keepdims=True)
-    ray = np.divide(xyz, norm, out=np.zeros_like(xyz), where=norm > 0)
-    return xyz + ray * rng.normal(0.0, sigma, (len(xyz), 1))
+    """Move each point (columns of a 3 x N array) along its ray by r ~ N(0, sigma)."""
+    x, y, z = xyz
+    norm = np.sqrt(x * x + y * y + z * z)
+    noise = rng.standard_normal(len(norm), dtype=xyz.dtype)
+    noise *= sigma
+    scale = np.divide(noise, norm, out=np.zeros_like(norm), where=norm > 0)
+    scale += 1
+    return xyz * scale
 
 
 def transform_points(xyz: np.ndarray, transform: np.ndarray) -> np.ndarray:
-    """``R @ p + t`` per point, without BLAS (whose kernels round by memory alignment)."""
-    rot, trans = transform[:3, :3], transform[:3, 3]
-    return np.column_stack([xyz[:, 0] * rot[i, 0] + xyz[:, 1] * rot[i, 1] + xyz[:, 2] * rot[i, 2]
-                            + trans[i] for i in range(3)])
+    """``R @ p + t`` for the columns of a 3 x N array, in its dtype and without BLAS
+    (whose kernels round differently by memory alignment: not reproducible)."""
+    rot, trans = transform[:3, :3].astype(xyz.dtype), transform[:3, 3].astype(xyz.dtype)
+    x, y, z = xyz
+    return np.stack([x * rot[i, 0] + y * rot[i, 1] + z * rot[i, 2] + trans[i]
+                     for i in range(3)])
+
+
+def columns(points: np.ndarray) -> np.ndarray:
+    """x, y, z of a structured cloud as a contiguous 3 x N array in the cloud's float type."""
+    dtype = np.result_type(*(points.dtype.fields[n][0] for n in 'xyz'))
+    return np.stack([points['x'], points['y'], points['z']]).astype(dtype, copy=False)
 
 
 def keep_mask(points: np.ndarray, xyz: np.ndarray, cfg: AugmentConfig,
               rng: np.random.Generator) -> np.ndarray:
-    """Points that survive dropout, sector erasing, beam decimation and the range cap."""
+    """Points (``xyz`` 3 x N) that survive dropout, sector erasing, beam decimation and the
+    range cap."""
     keep = np.ones(len(points), bool)
     if cfg.dropout:
         keep &= rng.random(len(points)) >= cfg.dropout
     if cfg.erase_sectors:
-        azimuth = np.degrees(np.arctan2(xyz[:, 1], xyz[:, 0])) % 360.0
+        azimuth = np.degrees(np.arctan2(xyz[1], xyz[0])) % 360.0
         for start in rng.uniform(0.0, 360.0, cfg.erase_sectors):
             keep &= (azimuth - start) % 360.0 >= cfg.erase_sector_deg
     if cfg.keep_every_ring > 1 and 'ring' in (points.dtype.names or ()):
         keep &= points['ring'] % cfg.keep_every_ring == 0
     if cfg.max_range:
-        keep &= np.linalg.norm(xyz, axis=1) <= cfg.max_range
+        keep &= np.sqrt((xyz * xyz).sum(axis=0)) <= cfg.max_range
     return keep
 
 
@@ -99,10 +112,12 @@ def perturb(seq: Sequence, cfg: AugmentConfig, rng: np.random.Generator) -> Sequ
     transforms = random_transforms(rng, len(seq), cfg.trans_noise, cfg.rot_noise_deg)
     clouds = []
     for cloud, transform in zip(seq.clouds, transforms):
-        xyz = pointcloud.xyz(cloud)
+        xyz = columns(cloud)
         keep = keep_mask(cloud, xyz, cfg, rng)
-        moved = transform_points(add_range_noise(xyz[keep], rng, cfg.range_noise), transform)
-        clouds.append(pointcloud.with_xyz(cloud[keep], moved))
+        if not keep.all():
+            cloud, xyz = cloud[keep], xyz[:, keep]
+        moved = transform_points(add_range_noise(xyz, rng, cfg.range_noise), transform)
+        clouds.append(pointcloud.with_xyz(cloud, moved.T))
     gt = None if seq.gt is None else Trajectory(seq.gt.stamps_ns,
                                                 seq.gt.poses @ np.linalg.inv(transforms))
     return replace(seq, clouds=tuple(clouds), gt=gt)

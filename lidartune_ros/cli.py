@@ -111,14 +111,19 @@ def _tune(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
+    import optuna
+
     from lidartune_ros.report import write_trials_csv
-    from lidartune_ros.storage import open_study
-    from lidartune_ros.config import SamplerConfig
+    from lidartune_ros.storage import mask_url
     out = Path(args.out_dir)
     storage = args.storage or f'sqlite:///{(out / "study.db").resolve()}'
     if not args.storage and not (out / 'study.db').is_file():
         raise LidartuneError(f'{out}: no study.db (give --storage)')
-    study = open_study(storage, args.study, SamplerConfig())
+    try:
+        study = optuna.load_study(study_name=args.study, storage=storage)
+    except Exception as err:  # noqa: BLE001 - unknown study name or unreachable storage
+        raise LidartuneError(f'cannot load study {args.study!r} from {mask_url(storage)}: '
+                             f'{err}') from None
     write_trials_csv(out / 'trials.csv', study)
     LOG.info('wrote %s', out / 'trials.csv')
     return 0

@@ -4,6 +4,7 @@ Every error names the offending key (``objective.metric``) and the file.
 """
 
 import dataclasses
+import re
 import types
 import typing
 from dataclasses import dataclass, field
@@ -30,6 +31,7 @@ class StudyConfig:
     storage: str = ''               # default: sqlite:///<out>/study.db
     n_trials: int = 128
     sampler: SamplerConfig = field(default_factory=SamplerConfig)
+    pruner: str = 'none'            # none | median | wilcoxon
     workers: int = 1
 
 
@@ -74,8 +76,11 @@ class DataConfig:
 class ObjectiveConfig:
     metric: str = 'kitti'           # kitti | rpe | ape | drift (no ground truth needed)
     lengths: list[float] = field(default_factory=lambda: list(KITTI_LENGTHS))
-    aggregate: str = 'mean'         # mean | max
+    aggregate: str = 'mean'         # mean | max | mean+k*std (k from objective.k, or mean+2*std)
+    k: float = 1.0
     max_diff_ms: float = 1.0        # stamp association tolerance
+    multi_objective: bool = False   # minimise (error, processing time per scan): Pareto front
+    min_scans_per_s: float = 0.0    # constraint: the node must keep up with this rate, 0 = off
 
 
 @dataclass(frozen=True)
@@ -105,9 +110,10 @@ class TunerConfig:
 
 CHOICES = {'study.sampler.type': ('tpe', 'random'), 'target.mode': ('live', 'respawn'),
            'data.ground_truth.format': ('tum', 'kitti'),
-           'objective.metric': ('kitti', 'rpe', 'ape', 'drift'), 'objective.aggregate': ('mean', 'max'),
+           'objective.metric': ('kitti', 'rpe', 'ape', 'drift'), 'study.pruner': ('none', 'median', 'wilcoxon'),
            'replay.mode': ('lockstep',)}
 PARAM_TYPES = ('float', 'int', 'bool', 'categorical')
+AGGREGATE = re.compile(r'mean|max|mean\+(k|\d+(\.\d*)?)\*std')
 
 
 def _convert(value: Any, hint: Any, key: str) -> Any:
@@ -195,6 +201,12 @@ def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
         raise ConfigError('target.command: respawn mode needs the command that starts the node')
     if not cfg.data.train:
         raise ConfigError('data.train: at least one training sequence is needed')
+    if not AGGREGATE.fullmatch(cfg.objective.aggregate):
+        raise ConfigError(f'objective.aggregate: must be mean, max or mean+k*std (k a number), '
+                          f'got {cfg.objective.aggregate!r}')
+    if cfg.objective.multi_objective and cfg.study.pruner != 'none':
+        raise ConfigError('study.pruner: Optuna cannot prune multi-objective studies; '
+                          'set study.pruner: none or objective.multi_objective: false')
     return dataclasses.replace(cfg, base_dir=base_dir)
 
 

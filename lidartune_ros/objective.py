@@ -42,8 +42,14 @@ def check_diverged(traj: Trajectory, max_step_m: float) -> None:
                               f'(replay.max_step_m = {max_step_m:g})')
 
 
-def aggregate(values: list[float], how: str) -> float:
-    return float(np.max(values) if how == 'max' else np.mean(values))
+def aggregate(values: list[float], how: str, k: float = 1.0) -> float:
+    """``mean`` (the paper), ``max``, or ``mean+k*std`` over sequences and copies."""
+    if how == 'max':
+        return float(np.max(values))
+    if how.startswith('mean+'):
+        factor = how[len('mean+'):-len('*std')]
+        return float(np.mean(values) + (k if factor == 'k' else float(factor)) * np.std(values))
+    return float(np.mean(values))
 
 
 def score_trajectory(cfg: TunerConfig, seq: Sequence, est: Trajectory) -> MetricResult:

@@ -85,7 +85,7 @@ def time_field(points: np.ndarray) -> str | None:
 
 
 def with_xyz(points: np.ndarray, positions: np.ndarray) -> np.ndarray:
-    """Copy of ``points`` with x, y, z replaced by ``positions`` (other fields untouched)."""
+    """Copy of ``points`` with x, y, z replaced by ``positions`` (N x 3; other fields kept)."""
     out = points.copy()
     for axis, name in enumerate('xyz'):
         out[name] = positions[:, axis]

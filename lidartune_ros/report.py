@@ -39,7 +39,8 @@ def write_trials_csv(path: Path, study: optuna.Study) -> None:
         writer.writerow(['number', 'state', 'value', *names, 'duration_s', 'fail_reason'])
         for t in trials:
             duration = t.duration.total_seconds() if t.duration else ''
-            writer.writerow([t.number, t.state.name, '' if t.value is None else t.value,
+            value = '' if t.values is None else ';'.join(str(v) for v in t.values)
+            writer.writerow([t.number, t.state.name, value,
                              *(t.params.get(n, '') for n in names), duration,
                              t.user_attrs.get('fail_reason', '')])
     os.replace(tmp, path)
@@ -62,19 +63,28 @@ def summary_table(rows: Sequence[tuple[str, str, float, float]], unit: str) -> s
     return '\n'.join(lines) + '\n'
 
 
-def write_summary(out: Path, study: optuna.Study, metric: str, unit: str,
-                  rows: Sequence[tuple[str, str, float, float]]) -> str:
+def write_summary(out: Path, study: optuna.Study, best: optuna.trial.FrozenTrial, metric: str,
+                  unit: str, rows: Sequence[tuple[str, str, float, float]]) -> str:
     counts = {s.name: 0 for s in optuna.trial.TrialState}
     for t in study.get_trials(deepcopy=False):
         counts[t.state.name] += 1
-    best = study.best_trial
     text = (f'# lidartune study `{study.study_name}`\n\n'
             f'Objective: {metric} [{unit}], lower is better. Trials: '
             + ', '.join(f'{n} {k.lower()}' for k, n in counts.items() if n) + '.\n\n'
-            f'Best: trial {best.number}, value {best.value:.4f}.\n\n'
-            + summary_table(rows, unit))
+            f'Best: trial {best.number}, value {best.values[0]:.4f}.\n\n'
+            + summary_table(rows, unit) + _pareto(study))
     _atomic_write(out / 'summary.md', text)
     return text
+
+
+def _pareto(study: optuna.Study) -> str:
+    if len(study.directions) < 2:
+        return ''
+    lines = ['\n## Pareto front (error vs processing time per scan)\n',
+             '| trial | error | ms/scan | parameters |', '|---:|---:|---:|---|']
+    for t in sorted(study.best_trials, key=lambda t: t.values[0]):
+        lines.append(f'| {t.number} | {t.values[0]:.4f} | {t.values[1]:.1f} | {t.params} |')
+    return '\n'.join(lines) + '\n'
 
 
 def write_trajectories(out: Path, label: str, scores: Sequence[SequenceScore]) -> None:

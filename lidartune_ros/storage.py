@@ -4,7 +4,7 @@ import re
 
 import optuna
 
-from lidartune_ros.config import SamplerConfig
+from lidartune_ros.config import SamplerConfig, StudyConfig
 from lidartune_ros.errors import ConfigError
 
 
@@ -13,18 +13,35 @@ def mask_url(url: str) -> str:
     return re.sub(r'(://[^:/@]+:)[^@]*@', r'\1***@', url)
 
 
-def make_sampler(cfg: SamplerConfig) -> optuna.samplers.BaseSampler:
+def scan_rate_constraint(trial: optuna.trial.FrozenTrial) -> tuple[float]:
+    """<= 0 when the node kept up with ``objective.min_scans_per_s`` (set by the objective)."""
+    return (trial.user_attrs.get('scan_rate_violation', 0.0),)
+
+
+def make_sampler(cfg: SamplerConfig, constrained: bool = False) -> optuna.samplers.BaseSampler:
+    constraints = scan_rate_constraint if constrained else None
     if cfg.type == 'random':
         return optuna.samplers.RandomSampler(seed=cfg.seed)
     return optuna.samplers.TPESampler(seed=cfg.seed, n_startup_trials=cfg.n_startup_trials,
-                                      constant_liar=True)
+                                      constant_liar=True, constraints_func=constraints)
 
 
-def open_study(storage: str, name: str, sampler: SamplerConfig) -> optuna.Study:
+def make_pruner(name: str) -> optuna.pruners.BasePruner:
+    if name == 'median':
+        return optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=0)
+    if name == 'wilcoxon':
+        return optuna.pruners.WilcoxonPruner(p_threshold=0.1)
+    return optuna.pruners.NopPruner()
+
+
+def open_study(storage: str, name: str, cfg: StudyConfig, n_objectives: int = 1,
+               constrained: bool = False) -> optuna.Study:
     """Create or resume study ``name`` in ``storage``."""
     try:
-        return optuna.create_study(storage=storage, study_name=name, direction='minimize',
-                                   sampler=make_sampler(sampler), load_if_exists=True)
+        return optuna.create_study(storage=storage, study_name=name,
+                                   directions=['minimize'] * n_objectives,
+                                   sampler=make_sampler(cfg.sampler, constrained),
+                                   pruner=make_pruner(cfg.pruner), load_if_exists=True)
     except Exception as err:  # noqa: BLE001 - sqlalchemy/driver errors of a bad URL
         reason = mask_url(str(err).splitlines()[0]) if str(err) else type(err).__name__
         raise ConfigError(f'study.storage: cannot open {mask_url(storage)}: {reason}') from None

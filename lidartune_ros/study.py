@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import optuna
 
 from lidartune_ros import report
@@ -74,28 +75,43 @@ class Tuner:
         self.node_info = evaluator.target.describe()
         check_against_node(cfg.parameters, cfg.fixed, self.node_info, evaluator.target.name)
         self.baseline = baseline(cfg.parameters, self.node_info)
-        self.study = open_study(storage, study_name, cfg.study.sampler)
+        obj = cfg.objective
+        self.study = open_study(storage, study_name, cfg.study, 2 if obj.multi_objective else 1,
+                                constrained=obj.min_scans_per_s > 0)
         if not self.study.trials:
             self.study.enqueue_trial(self.baseline, user_attrs={'baseline': True})
 
     # -- the trial ----------------------------------------------------------------------
-    def objective(self, trial: optuna.Trial) -> float:
+    def order(self, trial: optuna.Trial) -> list[int]:
+        """Training runs in order; shuffled per trial for the Wilcoxon pruner (its docs)."""
+        order = list(range(len(self.data.train)))
+        if self.cfg.study.pruner == 'wilcoxon':
+            np.random.default_rng([self.cfg.study.sampler.seed, trial.number]).shuffle(order)
+        return order
+
+    def objective(self, trial: optuna.Trial) -> float | tuple[float, float]:
         values = suggest(trial, self.cfg.parameters)
+        obj = self.cfg.objective
         try:
             scores = []
-            for step, seq in enumerate(self.data.train):
+            for index in self.order(trial):
+                seq = self.data.train[index]
                 score = self.evaluator.score(seq, values)
                 scores.append(score)
                 trial.set_user_attr(f'seq.{seq.name}', score.value)
-                trial.report(score.value, step)
                 LOG.info('  trial %d  %-28s %s = %.4f  (%.1f s, %.1f ms/scan)', trial.number,
-                         seq.name, self.cfg.objective.metric, score.value, score.wall_s,
+                         seq.name, obj.metric, score.value, score.wall_s,
                          1e3 * score.mean_scan_s)
-                if trial.should_prune():
-                    raise optuna.TrialPruned(f'pruned after {seq.name}')
-            trial.set_user_attr('mean_scan_ms',
-                                1e3 * sum(s.mean_scan_s for s in scores) / len(scores))
-            return aggregate([s.value for s in scores], self.cfg.objective.aggregate)
+                if not obj.multi_objective:
+                    trial.report(score.value, index)  # step = the run, the same in every trial
+                    if trial.should_prune():
+                        raise optuna.TrialPruned(f'pruned after {seq.name}')
+            scan_s = sum(s.mean_scan_s for s in scores) / len(scores)
+            trial.set_user_attr('mean_scan_ms', 1e3 * scan_s)
+            if obj.min_scans_per_s:
+                trial.set_user_attr('scan_rate_violation', scan_s - 1.0 / obj.min_scans_per_s)
+            value = aggregate([s.value for s in scores], obj.aggregate, obj.k)
+            return (value, 1e3 * scan_s) if obj.multi_objective else value
         except LidartuneError as err:
             trial.set_user_attr('fail_reason', str(err))
             LOG.warning('  trial %d FAIL: %s', trial.number, err)
@@ -105,9 +121,9 @@ class Tuner:
             raise
 
     def _log_trial(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
-        best = _best_value(study)
-        value = 'n/a' if trial.value is None else f'{trial.value:.4f}'
-        best_txt = 'n/a' if best is None else f'{best:.4f}'
+        best = best_trial(study)
+        value = 'n/a' if trial.values is None else '/'.join(f'{v:.4f}' for v in trial.values)
+        best_txt = 'n/a' if best is None else f'{best.values[0]:.4f}'
         LOG.info('trial %d %s value=%s best=%s  [%d/%d]', trial.number, trial.state.name,
                  value, best_txt, _n_finished(study), self.cfg.study.n_trials)
 
@@ -131,10 +147,11 @@ class Tuner:
         """Write best_params.yaml, trials.csv, summary.md and trajectories; return the table."""
         self.out.mkdir(parents=True, exist_ok=True)
         report.write_trials_csv(self.out / 'trials.csv', self.study)
-        if _best_value(self.study) is None:
+        chosen = best_trial(self.study)
+        if chosen is None:
             LOG.warning('no trial completed: no best parameters to write')
             return None
-        best = dict(self.study.best_params)
+        best = dict(chosen.params)
         report.write_best_params(self.out / 'best_params.yaml', self.evaluator.target.name,
                                  {**self.cfg.fixed, **best})
         rows = []
@@ -147,15 +164,20 @@ class Tuner:
             report.write_trajectories(self.out, 'best', best_scores)
             rows += [(b.name, split, b.value, t.value) for b, t in zip(base_scores, best_scores)]
         unit = '%' if self.cfg.objective.metric == 'kitti' else 'm'
-        return report.write_summary(self.out, self.study, self.cfg.objective.metric, unit, rows)
+        return report.write_summary(self.out, self.study, chosen, self.cfg.objective.metric,
+                                    unit, rows)
 
 
 def _n_finished(study: optuna.Study) -> int:
     return len(study.get_trials(deepcopy=False, states=FINISHED))
 
 
-def _best_value(study: optuna.Study) -> float | None:
+def best_trial(study: optuna.Study) -> optuna.trial.FrozenTrial | None:
+    """The best trial; in a multi-objective study the Pareto trial with the lowest error."""
+    if len(study.directions) > 1:
+        front = study.best_trials
+        return min(front, key=lambda t: t.values[0]) if front else None
     try:
-        return study.best_value
+        return study.best_trial
     except ValueError:
         return None

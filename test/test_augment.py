@@ -42,7 +42,7 @@ def test_with_noise_world_points_differ_only_along_the_rays(small_seq):
 def test_range_noise_sigma_on_a_million_points():
     rng = np.random.default_rng(0)
     xyz = rng.uniform(-50, 50, (1_200_000, 3))
-    noisy = add_range_noise(xyz, rng, 0.025)
+    noisy = add_range_noise(xyz.T, rng, 0.025).T
     residual = np.linalg.norm(noisy, axis=1) - np.linalg.norm(xyz, axis=1)
     assert abs(np.std(residual) / 0.025 - 1.0) < 0.05
     cross = np.cross(noisy, xyz) / np.linalg.norm(xyz, axis=1, keepdims=True)

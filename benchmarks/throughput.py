@@ -1,0 +1,48 @@
+"""P5/P6: augmentation and simulator throughput on one core (medians of repeated runs).
+
+    python benchmarks/throughput.py
+"""
+
+import os
+import time
+
+os.environ.setdefault('OMP_NUM_THREADS', '1')
+
+import numpy as np  # noqa: E402
+
+from lidartune_ros.augment import add_range_noise, random_transforms, transform_points  # noqa: E402
+from lidartune_ros.simulate import SCANNERS, simulate  # noqa: E402
+
+
+def median_time(fn, repeats: int = 5) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+def main() -> None:
+    rng = np.random.default_rng(0)
+    clouds = [rng.uniform(-60, 60, (3, 120_000)).astype(np.float32) for _ in range(20)]
+    transform = random_transforms(rng, 1, 0.05, 0.25)[0]
+
+    def augment_all():
+        for xyz in clouds:  # cloud by cloud, as in a sequence (HDL-64 sized clouds)
+            transform_points(add_range_noise(xyz, rng, 0.025), transform)
+
+    t_aug = median_time(augment_all)
+    n_points = sum(c.shape[1] for c in clouds)
+    print(f'P5 augmentation (range noise + rigid transform, float32 clouds of 120 k points): '
+          f'{n_points / t_aug / 1e6:.1f} M points/s  (goal >= 20)')
+    for sensor in ('hdl64', 'vlp16'):
+        n_rays = SCANNERS[sensor].n_beams * SCANNERS[sensor].n_columns
+        for scene in ('urban', 'forest', 'highway', 'corridor'):
+            t = median_time(lambda: simulate(sensor, scene, 5, seed=1), repeats=3) / 5
+            print(f'P6 simulate {sensor:7s} {scene:9s}: {1 / t:5.1f} scans/s '
+                  f'({n_rays / t / 1e6:.2f} M rays/s; goal for hdl64 >= 10 scans/s)')
+
+
+if __name__ == '__main__':
+    main()
