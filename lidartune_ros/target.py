@@ -134,10 +134,18 @@ class Target:
             if self.process is not None and not self.process.alive():
                 raise NodeError(f'{self.name} exited with code {self.process.proc.returncode} '
                                 f'during start-up (see {self.work_dir / "node.log"})')
-            if self.params.wait_for_services(timeout_sec=0.2):
+            if self.params.wait_for_services(timeout_sec=0.2) and self._answers():
                 return
         raise NodeError(f'{self.name} not reachable within {timeout_s:g} s '
                         f'(target.startup_timeout_s)')
+
+    def _answers(self, timeout_s: float = 1.0) -> bool:
+        """Whether the node answers a parameter request (discovery may still list a dead one)."""
+        try:
+            self._call(self.params.list_parameters(), 'list_parameters', timeout_s)
+        except NodeError:
+            return False
+        return True
 
     def ensure_live(self) -> None:
         """live mode: use the running node, or start it once from ``target.command``."""

@@ -60,7 +60,7 @@ def _check_out(out: Path) -> None:
 def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
     """Run a study; ``overrides`` come from ``lidartune tune``, ``args`` may hold --ros-args."""
     apply_ros_environment()
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    optuna.logging.set_verbosity(optuna.logging.ERROR)  # our own lines say what failed
     rclpy.init(args=args)
     node = TunerNode(overrides or {})
     executor = SingleThreadedExecutor()

@@ -1,0 +1,110 @@
+"""Faults during a study: the node dies, the tuner is interrupted; nothing finished is lost."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import optuna
+import yaml
+
+from lidartune_ros.rosenv import ros_environment
+from conftest import NODE_COMMAND, wait_for
+
+SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}}
+
+
+def _config(tmp_path: Path, bag: Path, n_trials: int, **target) -> Path:
+    cfg = {'study': {'name': 'faults', 'n_trials': n_trials,
+                     'sampler': {'type': 'random', 'seed': 0}},
+           'target': {'node': '/kiss_icp_node', 'mode': 'live', 'command': NODE_COMMAND,
+                      **target},
+           'parameters': SPACE, 'data': {'train': [str(bag)]},
+           'objective': {'metric': 'rpe'}, 'replay': {'scan_timeout_s': 3.0}}
+    path = tmp_path / 'faults.yaml'
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def _start_tuner(config: Path, out: Path) -> subprocess.Popen:
+    exe = str(Path(sys.executable).parent / 'lidartune')
+    return subprocess.Popen([exe, 'tune', str(config), '--out', str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=ros_environment())
+
+
+def _study(out: Path) -> optuna.Study | None:
+    try:
+        return optuna.load_study(study_name='faults', storage=f'sqlite:///{out / "study.db"}')
+    except Exception:  # noqa: BLE001 - not created yet
+        return None
+
+
+def _n(out: Path, state: optuna.trial.TrialState) -> int:
+    study = _study(out)
+    return 0 if study is None else len(study.get_trials(states=(state,)))
+
+
+def _children(pid: int) -> list[int]:
+    found = subprocess.run(['pgrep', '-P', str(pid)], capture_output=True, text=True).stdout
+    return [int(p) for p in found.split()]
+
+
+def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag):
+    out = tmp_path / 'out'
+    tuner = _start_tuner(_config(tmp_path, small_bag, 50), out)
+    try:
+        assert wait_for(lambda: _n(out, optuna.trial.TrialState.COMPLETE) >= 2, 120)
+        assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
+        tuner.send_signal(signal.SIGINT)
+        log, _ = tuner.communicate(timeout=60)
+    finally:
+        tuner.kill()
+    assert tuner.returncode == 130, log[-2000:]
+    study = _study(out)
+    states = [t.state for t in study.trials]
+    assert optuna.trial.TrialState.RUNNING not in states
+    failed = [t for t in study.trials if t.state == optuna.trial.TrialState.FAIL]
+    assert [t.user_attrs.get('fail_reason') for t in failed] == ['interrupted']
+    assert (out / 'trials.csv').read_text().count('\n') == len(study.trials) + 1
+    assert 'Traceback' not in log
+
+
+def test_node_killed_mid_trial_fails_that_trial_and_the_study_goes_on(tmp_path, small_bag):
+    out = tmp_path / 'out'
+    tuner = _start_tuner(_config(tmp_path, small_bag, 5), out)
+    try:
+        assert wait_for(lambda: _n(out, optuna.trial.TrialState.COMPLETE) >= 1, 120)
+        assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
+        time.sleep(0.5)  # inside the replay
+        nodes = _children(tuner.pid)
+        assert nodes, 'the tuner started no node'
+        for pid in nodes:
+            os.kill(pid, signal.SIGKILL)
+        log, _ = tuner.communicate(timeout=300)
+    finally:
+        tuner.kill()
+    assert tuner.returncode == 0, log[-2000:]
+    study = _study(out)
+    reasons = [t.user_attrs.get('fail_reason', '') for t in study.trials
+               if t.state == optuna.trial.TrialState.FAIL]
+    assert len(reasons) == 1 and 'node died' in reasons[0]
+    assert len(study.trials) == 5
+    assert len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) == 4
+
+
+def test_node_that_rejects_a_value_fails_the_trial_with_its_reason(tmp_path, small_bag):
+    config = _config(tmp_path, small_bag, 2)
+    data = yaml.safe_load(config.read_text())
+    data['fixed'] = {'data.max_range': 5.0, 'data.min_range': 10.0}  # node refuses this pair
+    config.write_text(yaml.safe_dump(data))
+    out = tmp_path / 'out'
+    tuner = _start_tuner(config, out)
+    log, _ = tuner.communicate(timeout=300)
+    study = _study(out)
+    assert len(study.trials) == 2
+    assert all(t.state == optuna.trial.TrialState.FAIL for t in study.trials)
+    assert all('min_range must be below' in t.user_attrs['fail_reason'] for t in study.trials)
+    assert tuner.returncode == 0, log[-2000:]
