@@ -148,7 +148,7 @@ def reverse(seq: Sequence) -> Sequence:
     """Frames in reverse order, stamps still increasing, sweeps mirrored in time.
 
     The deskew reference of a mirrored sweep is its former start, so ground truth is
-    re-sampled a sweep earlier on the original trajectory.
+    re-sampled a sweep earlier on the original trajectory (extrapolated before its start).
     """
     stamps = seq.stamps_ns
     new_stamps = stamps[0] + stamps[-1] - stamps[::-1]
@@ -156,8 +156,7 @@ def reverse(seq: Sequence) -> Sequence:
     gt = None
     if seq.gt is not None:
         shift = np.array([sweep_ns(c) for c in seq.clouds[::-1]], dtype=np.int64)
-        at = np.clip(stamps[::-1] - shift, stamps[0], stamps[-1])
-        gt = Trajectory(new_stamps, seq.gt.interpolate(at).poses)
+        gt = Trajectory(new_stamps, seq.gt.interpolate(stamps[::-1] - shift).poses)
     return replace(seq, stamps_ns=new_stamps, clouds=clouds, gt=gt)
 
 

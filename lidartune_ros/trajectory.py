@@ -50,18 +50,26 @@ class Trajectory:
         return Trajectory(self.stamps_ns, np.linalg.inv(self.poses[0]) @ self.poses)
 
     def interpolate(self, stamps_ns: np.ndarray) -> 'Trajectory':
-        """Poses at ``stamps_ns`` (inside the covered time span): lerp + slerp."""
+        """Poses at ``stamps_ns``: lerp + slerp inside, constant velocity outside the span."""
         stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
+        if len(self) == 1:
+            return Trajectory(stamps_ns, np.repeat(self.poses[:1], len(stamps_ns), axis=0))
         t = (self.stamps_ns - self.stamps_ns[0]).astype(np.float64)
         q = (stamps_ns - self.stamps_ns[0]).astype(np.float64)
         out = np.tile(np.eye(4), (len(q), 1, 1))
-        if len(self) == 1:
-            out[:] = self.poses[0]
-            return Trajectory(stamps_ns, out)
-        rot = Slerp(t, Rotation.from_matrix(self.poses[:, :3, :3]))(q)
-        out[:, :3, :3] = rot.as_matrix()
+        inside = np.clip(q, t[0], t[-1])
+        out[:, :3, :3] = Slerp(t, Rotation.from_matrix(self.poses[:, :3, :3]))(inside).as_matrix()
         for axis in range(3):
-            out[:, axis, 3] = np.interp(q, t, self.poses[:, axis, 3])
+            out[:, axis, 3] = np.interp(inside, t, self.poses[:, axis, 3])
+        for ends, (a, b) in ((q < t[0], (0, 1)), (q > t[-1], (-2, -1))):
+            if ends.any():  # extrapolate the first / last step's motion
+                step = np.linalg.inv(self.poses[a]) @ self.poses[b]
+                rotvec = Rotation.from_matrix(step[:3, :3]).as_rotvec()
+                frac = (q[ends] - inside[ends]) / (t[b] - t[a])
+                delta = np.tile(np.eye(4), (len(frac), 1, 1))
+                delta[:, :3, :3] = Rotation.from_rotvec(frac[:, None] * rotvec).as_matrix()
+                delta[:, :3, 3] = frac[:, None] * step[:3, 3]
+                out[ends] = out[ends] @ delta
         return Trajectory(stamps_ns, out)
 
 

@@ -68,8 +68,10 @@ def test_reverse_twice_is_the_identity(small_seq):
                 np.testing.assert_allclose(a[name], b[name], atol=1e-7)
             else:
                 assert np.array_equal(a[name], b[name])
-    # the deskew reference moves a sweep back and forth; the ends are clipped to the data
-    np.testing.assert_allclose(twice.gt.poses[2:-2], small_seq.gt.poses[2:-2], atol=2e-3)
+    # the deskew reference moves a sweep back and forth: interpolated inside, extrapolated
+    # at the ends (constant velocity, so off by the path's curvature there)
+    np.testing.assert_allclose(twice.gt.poses[1:-1], small_seq.gt.poses[1:-1], atol=2e-3)
+    np.testing.assert_allclose(twice.gt.poses[[0, -1]], small_seq.gt.poses[[0, -1]], atol=0.05)
 
 
 def test_reversed_motion_is_the_inverse_of_the_forward_motion(small_seq):
@@ -79,8 +81,8 @@ def test_reversed_motion_is_the_inverse_of_the_forward_motion(small_seq):
     fwd = np.linalg.inv(small_seq.gt.poses[:-1]) @ small_seq.gt.poses[1:]
     rev = np.linalg.inv(back.gt.poses[:-1]) @ back.gt.poses[1:]
     # reversed frame k holds original frame n-1-k, referenced a sweep earlier (its old start):
-    # reversed step k (k >= 1) undoes forward step n-3-k
-    for k in range(1, n - 2):
+    # reversed step k undoes forward step n-3-k; the last one a step extrapolated before 0
+    for k in range(0, n - 2):
         np.testing.assert_allclose(rev[k], np.linalg.inv(fwd[n - 3 - k]), atol=2e-3)
     t_fwd, t_back = small_seq.clouds[4]['t'], back.clouds[n - 5]['t']
     np.testing.assert_allclose(t_back, t_fwd.min() + t_fwd.max() - t_fwd, atol=1e-7)
