@@ -107,7 +107,8 @@ def _tune(args: argparse.Namespace) -> int:
     from lidartune_ros.tuner_node import tune
     return tune(args.ros_args, {'config': str(args.config), 'n_trials': args.n_trials or 0,
                                 'storage': args.storage or '', 'study': args.study or '',
-                                'out': args.out})
+                                'out': args.out, 'workers': args.workers or 0,
+                                'pool_worker': args.worker_of_pool})
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -200,6 +201,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--storage')
     p.add_argument('--study')
     p.add_argument('--out', default='out')
+    p.add_argument('--workers', type=int, help='parallel workers on this host (study.workers)')
+    p.add_argument('--worker-of-pool', action='store_true', help=argparse.SUPPRESS)
     p.set_defaults(func=_tune)
 
     p = sub.add_parser('report', help='write the report of a study in OUT_DIR')

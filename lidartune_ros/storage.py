@@ -1,6 +1,7 @@
 """Optuna storage and sampler choice; storage URLs are only ever shown masked."""
 
 import re
+import warnings
 
 import optuna
 
@@ -34,11 +35,30 @@ def make_pruner(name: str) -> optuna.pruners.BasePruner:
     return optuna.pruners.NopPruner()
 
 
+HEARTBEAT_S = 5
+GRACE_S = 20
+
+
+def make_storage(url: str) -> optuna.storages.BaseStorage:
+    """RDB storage (SQLite, PostgreSQL, MySQL) with heartbeats: a dead worker's trial is
+    failed after ``GRACE_S`` and retried; ``journal:///path`` for Optuna's journal file."""
+    if url.startswith('journal:///'):
+        from optuna.storages.journal import JournalFileBackend
+        return optuna.storages.JournalStorage(JournalFileBackend(url[len('journal:///'):]))
+    kwargs = {'connect_args': {'timeout': 60}} if url.startswith('sqlite') else {}
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
+        return optuna.storages.RDBStorage(
+            url, engine_kwargs=kwargs, heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S,
+            heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(
+                max_retry=3))
+
+
 def open_study(storage: str, name: str, cfg: StudyConfig, n_objectives: int = 1,
                constrained: bool = False) -> optuna.Study:
     """Create or resume study ``name`` in ``storage``."""
     try:
-        return optuna.create_study(storage=storage, study_name=name,
+        return optuna.create_study(storage=make_storage(storage), study_name=name,
                                    directions=['minimize'] * n_objectives,
                                    sampler=make_sampler(cfg.sampler, constrained),
                                    pruner=make_pruner(cfg.pruner), load_if_exists=True)

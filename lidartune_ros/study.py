@@ -1,7 +1,11 @@
 """The tuning loop: sequences -> augmentation -> target node -> metric -> Optuna study."""
 
 import logging
+import os
 import signal
+import socket
+import time
+import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,10 +23,10 @@ from lidartune_ros.objective import Evaluator, SequenceScore, aggregate
 from lidartune_ros.sequence import Sequence
 from lidartune_ros.space import baseline, check_against_node, suggest
 from lidartune_ros.storage import open_study
+from lidartune_ros.workers import TrialGate, counted_trials, heartbeat
 
 LOG = logging.getLogger('lidartune')
-FINISHED = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED,
-            optuna.trial.TrialState.FAIL)
+WAITING, RUNNING = optuna.trial.TrialState.WAITING, optuna.trial.TrialState.RUNNING
 
 
 @dataclass(frozen=True)
@@ -78,8 +82,6 @@ class Tuner:
         obj = cfg.objective
         self.study = open_study(storage, study_name, cfg.study, 2 if obj.multi_objective else 1,
                                 constrained=obj.min_scans_per_s > 0)
-        if not self.study.trials:
-            self.study.enqueue_trial(self.baseline, user_attrs={'baseline': True})
 
     # -- the trial ----------------------------------------------------------------------
     def order(self, trial: optuna.Trial) -> list[int]:
@@ -90,6 +92,7 @@ class Tuner:
         return order
 
     def objective(self, trial: optuna.Trial) -> float | tuple[float, float]:
+        trial.set_user_attr('worker', f'{socket.gethostname()}:{os.getpid()}')
         values = suggest(trial, self.cfg.parameters)
         obj = self.cfg.objective
         try:
@@ -125,18 +128,45 @@ class Tuner:
         value = 'n/a' if trial.values is None else '/'.join(f'{v:.4f}' for v in trial.values)
         best_txt = 'n/a' if best is None else f'{best.values[0]:.4f}'
         LOG.info('trial %d %s value=%s best=%s  [%d/%d]', trial.number, trial.state.name,
-                 value, best_txt, _n_finished(study), self.cfg.study.n_trials)
+                 value, best_txt, counted_trials(study), self.cfg.study.n_trials)
 
     def run(self, n_trials: int) -> None:
-        """Run until the study holds ``n_trials`` finished trials (resumes a study)."""
-        remaining = n_trials - _n_finished(self.study)
-        if remaining <= 0:
-            LOG.info('study %s already has %d finished trials', self.study_name,
-                     _n_finished(self.study))
-            return
-        with sigterm_as_interrupt():
-            self.study.optimize(self.objective, n_trials=remaining, catch=(LidartuneError,),
-                                callbacks=[self._log_trial])
+        """Run until the study holds ``n_trials`` trials, shared with any other worker."""
+        gate = TrialGate(self.storage, self.study_name)
+        with gate():
+            if not self.study.get_trials(deepcopy=False):  # trial 0: the node's own values
+                self.study.enqueue_trial(self.baseline, user_attrs={'baseline': True})
+        with sigterm_as_interrupt(), warnings.catch_warnings():
+            # heartbeats with ask/tell are ours (workers.heartbeat), not Study.optimize's
+            warnings.filterwarnings('ignore', 'Heartbeat of storage', UserWarning)
+            warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
+            while True:
+                optuna.storages.fail_stale_trials(self.study)
+                with gate():
+                    open_trials = self.study.get_trials(deepcopy=False, states=(WAITING, RUNNING))
+                    full = counted_trials(self.study) >= n_trials
+                    if full and not open_trials:
+                        break
+                    waiting = any(t.state == WAITING for t in open_trials)
+                    trial = self.study.ask() if waiting or not full else None
+                if trial is None:  # others still run trials; one may be stale and retried
+                    time.sleep(1.0)
+                    continue
+                self._run_trial(trial)
+
+    def _run_trial(self, trial: optuna.Trial) -> None:
+        """One trial, told to the study as COMPLETE, PRUNED or FAIL (never a penalty)."""
+        with heartbeat(self.study._storage, trial):  # noqa: SLF001 - the study's storage
+            try:
+                frozen = self.study.tell(trial, self.objective(trial))
+            except optuna.TrialPruned:
+                frozen = self.study.tell(trial, state=optuna.trial.TrialState.PRUNED)
+            except LidartuneError:
+                frozen = self.study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            except KeyboardInterrupt:
+                self.study.tell(trial, state=optuna.trial.TrialState.FAIL)
+                raise
+        self._log_trial(self.study, frozen)
 
     # -- outputs ------------------------------------------------------------------------
     def evaluate_split(self, values: dict[str, Any], sequences: list[Sequence],
@@ -166,10 +196,6 @@ class Tuner:
         unit = '%' if self.cfg.objective.metric == 'kitti' else 'm'
         return report.write_summary(self.out, self.study, chosen, self.cfg.objective.metric,
                                     unit, rows)
-
-
-def _n_finished(study: optuna.Study) -> int:
-    return len(study.get_trials(deepcopy=False, states=FINISHED))
 
 
 def best_trial(study: optuna.Study) -> optuna.trial.FrozenTrial | None:

@@ -1,6 +1,7 @@
 """``tuner``: the tuning run as a ROS 2 node (``/lidartune_tuner``), at the ROS edge."""
 
 import logging
+import signal
 import tempfile
 from dataclasses import replace
 from pathlib import Path
@@ -20,9 +21,11 @@ from lidartune_ros.rosenv import apply_ros_environment, ros_environment
 from lidartune_ros.storage import mask_url
 from lidartune_ros.study import Tuner, load_data
 from lidartune_ros.target import Target
+from lidartune_ros.workers import spawn_workers
 
 LOG = logging.getLogger('lidartune')
-SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out'}
+SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out', 'workers': 0,
+            'pool_worker': False}
 
 
 class TunerNode(Node):
@@ -46,7 +49,18 @@ def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
         study = replace(study, name=node.setting('study'))
     if node.setting('storage'):
         study = replace(study, storage=node.setting('storage'))
+    if node.setting('workers'):
+        study = replace(study, workers=node.setting('workers'))
+    if study.workers > 1 and not cfg.target.command:
+        raise ConfigError('study.workers: each worker starts its own node: set target.command')
     return replace(cfg, study=study)
+
+
+def worker_argv(node: TunerNode, cfg: TunerConfig, storage: str, out: Path) -> list[str]:
+    """``lidartune tune`` arguments that make a pool worker run this same study."""
+    return [str(Path(node.setting('config')).resolve()), '--out', str(out),
+            '--n-trials', str(cfg.study.n_trials), '--storage', storage,
+            '--study', cfg.study.name]
 
 
 def _check_out(out: Path) -> None:
@@ -85,12 +99,21 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
         player = LockstepPlayer(node, cfg.target.input_topic, cfg.target.odom_topic,
                                 cfg.replay.scan_timeout_s)
         tuner = Tuner(cfg, Evaluator(cfg, target, player), data, out, storage, cfg.study.name)
+        pool = [] if node.setting('pool_worker') else spawn_workers(
+            cfg.study.workers, worker_argv(node, cfg, storage, out), out)
         interrupted = False
         try:
             tuner.run(cfg.study.n_trials)
         except KeyboardInterrupt:
             interrupted = True
             LOG.warning('interrupted: the running trial is marked FAIL; writing outputs')
+        finally:
+            for proc in pool:  # the workers stop by themselves once n_trials is reached
+                if interrupted:
+                    proc.send_signal(signal.SIGINT)
+                proc.wait()
+        if node.setting('pool_worker'):
+            return 130 if interrupted else 0
         if interrupted:
             report.write_trials_csv(out / 'trials.csv', tuner.study)
             return 130

@@ -82,3 +82,17 @@ def ros_node():
 
 NODE_COMMAND = ['lidartune', 'kiss-icp-node', '--ros-args', '-r', 'pointcloud_topic:=/points',
                 '-p', 'registration.max_num_threads:=1']
+
+
+def nodes_in_this_domain() -> list[int]:
+    """PIDs of kiss-icp-node processes on this test process's ROS domain."""
+    found = subprocess.run(['pgrep', '-f', 'kiss-icp-node'], capture_output=True, text=True)
+    pids = []
+    for pid in found.stdout.split():
+        try:
+            environ = Path(f'/proc/{pid}/environ').read_bytes().split(b'\0')
+        except OSError:
+            continue
+        if f'ROS_DOMAIN_ID={DOMAIN_ID}'.encode() in environ:
+            pids.append(int(pid))
+    return pids

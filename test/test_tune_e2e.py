@@ -13,7 +13,7 @@ import yaml
 from lidartune_ros.config import TargetConfig
 from lidartune_ros.rosenv import ros_environment
 from lidartune_ros.target import Target
-from conftest import NODE_COMMAND, cli
+from conftest import NODE_COMMAND, cli, nodes_in_this_domain, wait_for
 
 SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.3, 'high': 2.0},
          'adaptive_threshold.initial_threshold': {'type': 'float', 'low': 0.5, 'high': 4.0,
@@ -113,5 +113,4 @@ def test_search_space_problems_are_listed_before_any_trial(tmp_path, small_bag, 
 @pytest.fixture(autouse=True)
 def _no_stray_nodes():
     yield
-    leftover = subprocess.run(['pgrep', '-f', 'kiss-icp-node'], capture_output=True, text=True)
-    assert leftover.stdout.strip() == '', 'a node process outlived its tuner'
+    assert wait_for(lambda: not nodes_in_this_domain(), 10), 'a node outlived its tuner'

@@ -1,0 +1,109 @@
+"""Many workers on one study: a lock around "count, then ask", heartbeats, worker processes.
+
+Workers may run on one host (``--workers N``: one process and one node each, in its own ROS
+domain) or on many hosts sharing a PostgreSQL study. The gate makes ``n_trials`` an exact
+global cap; heartbeats let a killed worker's trial be failed and retried by the others.
+"""
+
+import fcntl
+import os
+import subprocess
+import sys
+import threading
+import zlib
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import optuna
+from optuna.storages import BaseStorage
+
+from lidartune_ros.rosenv import MAX_DOMAIN_ID, ros_environment
+
+
+class TrialGate:
+    """A lock shared by every worker of a study: PostgreSQL advisory lock or a file lock."""
+
+    def __init__(self, url: str, study_name: str) -> None:
+        self.url, self.key = url, zlib.crc32(study_name.encode()) & 0x7FFFFFFF
+        self._engine = None
+        self._path: Path | None = None
+        if url.startswith('postgresql'):
+            import sqlalchemy
+            self._engine = sqlalchemy.create_engine(url, pool_pre_ping=True)
+        elif url.startswith('sqlite:///'):
+            self._path = Path(url[len('sqlite:///'):] + '.lock')
+
+    @contextmanager
+    def __call__(self) -> Iterator[None]:
+        if self._engine is not None:
+            import sqlalchemy
+            with self._engine.connect() as conn:
+                conn.execute(sqlalchemy.text('SELECT pg_advisory_lock(:k)'), {'k': self.key})
+                try:
+                    yield
+                finally:
+                    conn.execute(sqlalchemy.text('SELECT pg_advisory_unlock(:k)'),
+                                 {'k': self.key})
+        elif self._path is not None:
+            with open(self._path, 'a') as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)
+                try:
+                    yield
+                finally:
+                    fcntl.flock(lock, fcntl.LOCK_UN)
+        else:  # other storages: best effort, the cap may be passed by (workers - 1)
+            yield
+
+
+@contextmanager
+def heartbeat(storage: BaseStorage, trial: optuna.Trial) -> Iterator[None]:
+    """Record the trial's heartbeat while it runs (what ``Study.optimize`` does for us)."""
+    interval = getattr(storage, 'get_heartbeat_interval', lambda: None)()
+    if not interval:
+        yield
+        return
+    trial_id = trial._trial_id  # noqa: SLF001 - the id heartbeats are recorded under
+    stop = threading.Event()
+
+    def beat() -> None:
+        while not stop.wait(interval):
+            storage.record_heartbeat(trial_id)
+
+    storage.record_heartbeat(trial_id)
+    thread = threading.Thread(target=beat, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+
+
+def counted_trials(study: optuna.Study) -> int:
+    """Trials toward ``n_trials``: all but the stale ones that were retried."""
+    trials = study.get_trials(deepcopy=False)
+    retried = set()
+    for t in trials:
+        retried.update(t.system_attrs.get('retry_history', []))
+    return sum(1 for t in trials if t.number not in retried)
+
+
+def worker_domain(base: int, index: int) -> int:
+    """ROS_DOMAIN_ID of worker ``index`` (0 is the main process)."""
+    return (base + index) % (MAX_DOMAIN_ID + 1)
+
+
+def spawn_workers(n_workers: int, argv: list[str], out: Path) -> list[subprocess.Popen]:
+    """Start workers 1..n-1 as ``lidartune tune ... --worker-of-pool``, one domain each."""
+    base = int(os.environ.get('ROS_DOMAIN_ID', '0'))
+    exe = str(Path(sys.executable).parent / 'lidartune')
+    procs = []
+    for index in range(1, n_workers):
+        log = open(out / f'worker{index}.log', 'ab')
+        procs.append(subprocess.Popen([exe, 'tune', *argv, '--worker-of-pool'],
+                                      env=ros_environment(worker_domain(base, index)),
+                                      stdin=subprocess.DEVNULL, stdout=log,
+                                      stderr=subprocess.STDOUT))
+        log.close()
+    return procs
