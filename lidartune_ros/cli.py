@@ -103,8 +103,31 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _auto_config(args: argparse.Namespace) -> Path:
+    """``tune --auto``: a config that tunes what the running node declares, on one bag."""
+    import yaml
+    if not args.node or not args.bag:
+        raise LidartuneError('tune --auto needs --node NAME and --bag BAG')
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    name = args.node.strip('/').replace('/', '_')
+    cfg = {'study': {'name': f'auto_{name}', 'n_trials': args.n_trials or 32},
+           'target': {'node': args.node, 'mode': 'live', 'input_topic': args.input_topic,
+                      'odom_topic': args.odom_topic},
+           'parameters': 'auto', 'auto_space': {'only': args.only, 'exclude': args.exclude},
+           'data': {'train': [str(Path(args.bag).resolve())], 'cloud_topic': args.input_topic},
+           'objective': {'metric': 'rpe'}}
+    path = out / 'auto_config.yaml'
+    path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    return path
+
+
 def _tune(args: argparse.Namespace) -> int:
     from lidartune_ros.tuner_node import tune
+    if args.auto:
+        args.config = _auto_config(args)
+    elif not args.config:
+        raise LidartuneError('tune needs a config FILE (or --auto --node NAME --bag BAG)')
     return tune(args.ros_args, {'config': str(args.config), 'n_trials': args.n_trials or 0,
                                 'storage': args.storage or '', 'study': args.study or '',
                                 'out': args.out, 'workers': args.workers or 0,
@@ -196,7 +219,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_evaluate)
 
     p = sub.add_parser('tune', help='tune an odometry node (see README: config)')
-    p.add_argument('config')
+    p.add_argument('config', nargs='?')
+    p.add_argument('--auto', action='store_true',
+                   help='infer the search space from the running node (--node, --bag)')
+    p.add_argument('--node', help='--auto: the running odometry node, e.g. /kiss_icp_node')
+    p.add_argument('--bag', help='--auto: the bag to tune on (ground truth on /ground_truth)')
+    p.add_argument('--only', action='append', default=[], metavar='GLOB',
+                   help='--auto: tune only parameters matching GLOB (repeatable)')
+    p.add_argument('--exclude', action='append', default=[], metavar='GLOB',
+                   help='--auto: never tune parameters matching GLOB (repeatable)')
+    p.add_argument('--input-topic', default='/points')
+    p.add_argument('--odom-topic', default='/kiss/odometry')
     p.add_argument('--n-trials', type=int)
     p.add_argument('--storage')
     p.add_argument('--study')

@@ -92,6 +92,15 @@ class ReplayConfig:
 
 
 @dataclass(frozen=True)
+class AutoSpaceConfig:
+    """``parameters: auto``: infer the space from the node, adjusted by globs."""
+
+    enabled: bool = False
+    only: list[str] = field(default_factory=list)
+    exclude: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
 class TunerConfig:
     study: StudyConfig = field(default_factory=StudyConfig)
     target: TargetConfig = field(default_factory=TargetConfig)
@@ -101,6 +110,7 @@ class TunerConfig:
     augmentation: AugmentConfig = field(default_factory=lambda: AugmentConfig(copies=0))
     objective: ObjectiveConfig = field(default_factory=ObjectiveConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
+    auto_space: AutoSpaceConfig = field(default_factory=lambda: AutoSpaceConfig())
     base_dir: Path = Path('.')
 
     def resolve(self, path: str) -> Path:
@@ -191,6 +201,9 @@ def check_space(parameters: dict[str, ParamSpec]) -> None:
 
 
 def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
+    if isinstance(data, dict) and data.get('parameters') == 'auto':
+        data = {k: v for k, v in data.items() if k != 'parameters'}
+        data['auto_space'] = {**(data.get('auto_space') or {}), 'enabled': True}
     cfg = _build(TunerConfig, data, '')
     check_space(cfg.parameters)
     if cfg.study.n_trials < 1:

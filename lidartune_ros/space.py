@@ -1,6 +1,8 @@
-"""The search space: config declarations -> ``trial.suggest_*``, checked against the node."""
+"""The search space: config declarations -> ``trial.suggest_*``, checked against the node,
+or inferred from the node's own parameter descriptors (``parameters: auto``)."""
 
-from collections.abc import Mapping
+import fnmatch
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import optuna
@@ -59,3 +61,69 @@ def check_against_node(space: Mapping[str, ParamSpec], fixed: Mapping[str, Any],
 def baseline(space: Mapping[str, ParamSpec], node: Mapping[str, ParamInfo]) -> dict[str, Any]:
     """The node's current values of the tuned parameters (enqueued as trial 0)."""
     return {name: node[name].value for name in space}
+
+
+LEFT_ALONE = ('*frame*', '*topic*', '*thread*', 'use_sim_time', 'qos_*')
+TOLERANCE_WORDS = ('tolerance', 'threshold', 'criterion', 'epsilon', 'eps')
+
+
+def _wants_log(name: str, low: float, high: float) -> bool:
+    if low <= 0:
+        return False
+    return high / low > 100 or any(word in name.lower() for word in TOLERANCE_WORDS)
+
+
+def infer_space(node: Mapping[str, ParamInfo], only: Sequence[str] = (),
+                exclude: Sequence[str] = ()) -> tuple[dict[str, ParamSpec], dict[str, str]]:
+    """A search space from the node's descriptors, and how each entry was chosen.
+
+    Declared ranges are used as they are; numbers without a range get a window of x0.25..x4
+    around the current value (log scale, marked *guessed*); bools become categorical; strings,
+    read-only parameters, frames, topics and thread counts are left alone.
+    """
+    space: dict[str, ParamSpec] = {}
+    how: dict[str, str] = {}
+    for name, info in sorted(node.items()):
+        if only and not any(fnmatch.fnmatch(name, g) for g in only):
+            continue
+        if info.read_only or any(fnmatch.fnmatch(name, g) for g in (*LEFT_ALONE, *exclude)):
+            continue
+        if info.type == 'bool':
+            space[name], how[name] = ParamSpec(type='bool'), 'bool'
+        elif info.type in ('double', 'integer'):
+            kind = 'float' if info.type == 'double' else 'int'
+            if info.low is not None and info.low < info.high:
+                low, high, note = info.low, info.high, 'declared range'
+            elif isinstance(info.value, (int, float)) and info.value > 0:
+                low, high, note = info.value / 4.0, info.value * 4.0, 'guessed: x0.25..x4'
+                if kind == 'int':
+                    low, high = max(1, round(low)), max(round(high), round(low) + 1)
+            else:
+                continue  # zero or negative default and no range: nothing sensible to guess
+            log = _wants_log(name, low, high) or note.startswith('guessed')
+            space[name] = ParamSpec(type=kind, low=low, high=high, log=log)
+            how[name] = note + (', log' if log else '')
+    return space, how
+
+
+def space_table(space: Mapping[str, ParamSpec], how: Mapping[str, str]) -> str:
+    """The inferred space as a text table."""
+    rows = [('parameter', 'type', 'low', 'high', 'how')]
+    for name, spec in space.items():
+        rows.append((name, spec.type, '' if spec.low is None else f'{spec.low:g}',
+                     '' if spec.high is None else f'{spec.high:g}', how[name]))
+    widths = [max(len(r[i]) for r in rows) for i in range(5)]
+    return '\n'.join('  '.join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows)
+
+
+def space_yaml(space: Mapping[str, ParamSpec]) -> dict:
+    """The ``parameters:`` block of a config, for ``OUT/space.yaml``."""
+    out = {}
+    for name, spec in space.items():
+        entry: dict[str, Any] = {'type': spec.type}
+        if spec.type in ('float', 'int'):
+            entry.update(low=spec.low, high=spec.high)
+            if spec.log:
+                entry['log'] = True
+        out[name] = entry
+    return {'parameters': out}

@@ -7,12 +7,13 @@ import socket
 import time
 import warnings
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import optuna
+import yaml
 
 from lidartune_ros import report
 from lidartune_ros.augment import augmented_copies
@@ -21,7 +22,8 @@ from lidartune_ros.config import TunerConfig
 from lidartune_ros.errors import ConfigError, LidartuneError
 from lidartune_ros.objective import Evaluator, SequenceScore, aggregate
 from lidartune_ros.sequence import Sequence
-from lidartune_ros.space import baseline, check_against_node, suggest
+from lidartune_ros.space import (baseline, check_against_node, infer_space, space_table,
+                                 space_yaml, suggest)
 from lidartune_ros.storage import open_study
 from lidartune_ros.workers import TrialGate, counted_trials, heartbeat
 
@@ -69,19 +71,53 @@ def sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, previous)
 
 
+class Control(Protocol):
+    """How the outside world watches and steers a running study (the tuner's ROS side)."""
+
+    def trial_finished(self, study: optuna.Study, trial: optuna.trial.FrozenTrial,
+                       best: optuna.trial.FrozenTrial | None) -> None: ...
+
+    def hold(self) -> bool:
+        """Block while paused; return True when the study should stop."""
+
+
+class NoControl:
+    def trial_finished(self, study, trial, best) -> None:
+        pass
+
+    def hold(self) -> bool:
+        return False
+
+
 class Tuner:
     """Owns the study and the evaluator; ``run`` tunes, ``finish`` writes the outputs."""
 
     def __init__(self, cfg: TunerConfig, evaluator: Evaluator, data: Data, out: Path,
-                 storage: str, study_name: str) -> None:
+                 storage: str, study_name: str, control: Control | None = None) -> None:
         self.cfg, self.evaluator, self.data, self.out = cfg, evaluator, data, out
+        self.control = control or NoControl()
         self.storage, self.study_name = storage, study_name
         self.node_info = evaluator.target.describe()
+        if cfg.auto_space.enabled:
+            cfg = self.cfg = replace(cfg, parameters=self._infer_space())
         check_against_node(cfg.parameters, cfg.fixed, self.node_info, evaluator.target.name)
         self.baseline = baseline(cfg.parameters, self.node_info)
         obj = cfg.objective
         self.study = open_study(storage, study_name, cfg.study, 2 if obj.multi_objective else 1,
                                 constrained=obj.min_scans_per_s > 0)
+
+    def _infer_space(self) -> dict:
+        auto = self.cfg.auto_space
+        space, how = infer_space(self.node_info, auto.only, auto.exclude)
+        space = {k: v for k, v in space.items() if k not in self.cfg.fixed}
+        if not space:
+            raise ConfigError(f'parameters: auto found nothing to tune on '
+                              f'{self.evaluator.target.name}')
+        LOG.info('search space inferred from %s (edit and reuse %s):\n%s',
+                 self.evaluator.target.name, self.out / 'space.yaml', space_table(space, how))
+        self.out.mkdir(parents=True, exist_ok=True)
+        (self.out / 'space.yaml').write_text(yaml.safe_dump(space_yaml(space), sort_keys=False))
+        return space
 
     # -- the trial ----------------------------------------------------------------------
     def order(self, trial: optuna.Trial) -> list[int]:
@@ -140,7 +176,7 @@ class Tuner:
             # heartbeats with ask/tell are ours (workers.heartbeat), not Study.optimize's
             warnings.filterwarnings('ignore', 'Heartbeat of storage', UserWarning)
             warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
-            while True:
+            while not self.control.hold():
                 optuna.storages.fail_stale_trials(self.study)
                 with gate():
                     open_trials = self.study.get_trials(deepcopy=False, states=(WAITING, RUNNING))
@@ -167,6 +203,7 @@ class Tuner:
                 self.study.tell(trial, state=optuna.trial.TrialState.FAIL)
                 raise
         self._log_trial(self.study, frozen)
+        self.control.trial_finished(self.study, frozen, best_trial(self.study))
 
     # -- outputs ------------------------------------------------------------------------
     def evaluate_split(self, values: dict[str, Any], sequences: list[Sequence],

@@ -1,5 +1,6 @@
 """``tuner``: the tuning run as a ROS 2 node (``/lidartune_tuner``), at the ROS edge."""
 
+import json
 import logging
 import signal
 import tempfile
@@ -8,9 +9,13 @@ from pathlib import Path
 
 import optuna
 import rclpy
+import yaml
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
 
 from lidartune_ros import report
 from lidartune_ros.config import TunerConfig, load_config
@@ -29,16 +34,54 @@ SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out
 
 
 class TunerNode(Node):
-    """Holds the tuner's settings as ROS parameters (``ros2 param get /lidartune_tuner ...``)."""
+    """The tuner on the ROS graph: settings as read-only parameters, ``~/trial`` and
+    ``~/best_params`` topics, ``~/stop``, ``~/pause`` and ``~/resume`` services."""
 
     def __init__(self, overrides: dict) -> None:
         super().__init__('lidartune_tuner')
         for name, default in SETTINGS.items():
             value = overrides.get(name) or default
             self.declare_parameter(name, value, ParameterDescriptor(read_only=True))
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             reliability=ReliabilityPolicy.RELIABLE)
+        self.trial_pub = self.create_publisher(String, '~/trial', 100)
+        self.best_pub = self.create_publisher(String, '~/best_params', latched)
+        self.stopping = self.paused = False
+        self.create_service(Trigger, '~/stop', self._on_stop)
+        self.create_service(Trigger, '~/pause', lambda req, res: self._pause(True, res))
+        self.create_service(Trigger, '~/resume', lambda req, res: self._pause(False, res))
+        self.target_name = ''
 
     def setting(self, name: str):
         return self.get_parameter(name).value
+
+    def _on_stop(self, _request, response):
+        self.stopping = True
+        response.success, response.message = True, 'stopping after the running trial'
+        return response
+
+    def _pause(self, paused: bool, response):
+        self.paused = paused
+        response.success = True
+        response.message = 'paused after the running trial' if paused else 'resumed'
+        return response
+
+    # -- study.Control ------------------------------------------------------------------
+    def trial_finished(self, study, trial, best) -> None:
+        msg = {'number': trial.number, 'state': trial.state.name, 'values': trial.values,
+               'params': trial.params, 'fail_reason': trial.user_attrs.get('fail_reason', ''),
+               'best_number': None if best is None else best.number,
+               'best_value': None if best is None else best.values[0]}
+        self.trial_pub.publish(String(data=json.dumps(msg)))
+        if best is not None and best.number == trial.number:
+            params = {self.target_name.lstrip('/'): {'ros__parameters': dict(best.params)}}
+            self.best_pub.publish(String(data=yaml.safe_dump(params)))
+
+    def hold(self) -> bool:
+        while self.paused and not self.stopping:
+            self.executor.spin_once(timeout_sec=0.1)
+        self.executor.spin_once(timeout_sec=0)
+        return self.stopping
 
 
 def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
@@ -98,7 +141,9 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
             target.ensure_live()
         player = LockstepPlayer(node, cfg.target.input_topic, cfg.target.odom_topic,
                                 cfg.replay.scan_timeout_s)
-        tuner = Tuner(cfg, Evaluator(cfg, target, player), data, out, storage, cfg.study.name)
+        node.target_name = target.name
+        tuner = Tuner(cfg, Evaluator(cfg, target, player), data, out, storage, cfg.study.name,
+                      control=node)
         pool = [] if node.setting('pool_worker') else spawn_workers(
             cfg.study.workers, worker_argv(node, cfg, storage, out), out)
         interrupted = False

@@ -87,8 +87,8 @@ class KissIcpNode(Node):
             self.declare_parameter(name, spec.default, descriptor(name, spec))
         for name, default in FRAMES.items():
             self.declare_parameter(name, default, ParameterDescriptor(read_only=True))
-        self.declare_parameter('position_covariance', 0.1)
-        self.declare_parameter('orientation_covariance', 0.1)
+        for name in ('position_covariance', 'orientation_covariance'):  # reported, not tuned
+            self.declare_parameter(name, 0.1, ParameterDescriptor(read_only=True))
         self.declare_parameter('qos_depth', 10, ParameterDescriptor(read_only=True))
         self.declare_parameter('qos_reliable', True, ParameterDescriptor(read_only=True))
         self.add_on_set_parameters_callback(self._validate)

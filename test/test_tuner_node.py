@@ -1,0 +1,65 @@
+"""The tuner as a ROS node: trials on ~/trial, best on ~/best_params, ~/stop, its parameters."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import optuna
+import yaml
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from lidartune_ros.rosenv import ros_environment
+from conftest import NODE_COMMAND, wait_for
+
+
+def _spin_until(node, predicate, timeout: float) -> bool:
+    return wait_for(lambda: node.executor.spin_once(timeout_sec=0.05) or predicate(), timeout,
+                    0.0)
+
+
+def test_watch_and_stop_a_running_study(tmp_path, small_bag, ros_node):
+    cfg = {'study': {'name': 'watched', 'n_trials': 40, 'sampler': {'type': 'random'}},
+           'target': {'node': '/kiss_icp_node', 'command': NODE_COMMAND},
+           'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}},
+           'data': {'train': [str(small_bag)]}, 'objective': {'metric': 'rpe'}}
+    config = tmp_path / 'watched.yaml'
+    config.write_text(yaml.safe_dump(cfg))
+    out = tmp_path / 'out'
+    trials, best = [], []
+    ros_node.create_subscription(String, '/lidartune_tuner/trial',
+                                 lambda m: trials.append(json.loads(m.data)), 100)
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         reliability=ReliabilityPolicy.RELIABLE)
+    ros_node.create_subscription(String, '/lidartune_tuner/best_params',
+                                 lambda m: best.append(yaml.safe_load(m.data)), latched)
+    exe = str(Path(sys.executable).parent / 'lidartune')
+    proc = subprocess.Popen([exe, 'tune', str(config), '--out', str(out), '--n-trials', '40'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=ros_environment())
+    try:
+        params = AsyncParameterClient(ros_node, '/lidartune_tuner')
+        assert _spin_until(ros_node, lambda: len(trials) >= 2, 180), 'no trial messages'
+        future = params.get_parameters(['n_trials', 'study', 'config'])
+        assert _spin_until(ros_node, future.done, 10)
+        values = [v for v in future.result().values]
+        assert values[0].integer_value == 40 and values[1].string_value == ''
+        assert values[2].string_value == str(config)
+        stop = ros_node.create_client(Trigger, '/lidartune_tuner/stop')
+        assert stop.wait_for_service(timeout_sec=10)
+        answer = stop.call_async(Trigger.Request())
+        assert _spin_until(ros_node, answer.done, 10) and answer.result().success
+        log, _ = proc.communicate(timeout=120)
+        _spin_until(ros_node, lambda: False, 1.0)  # drain the last messages
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, log[-2000:]
+    study = optuna.load_study(study_name='watched', storage=f'sqlite:///{out / "study.db"}')
+    assert 2 <= len(study.trials) < 40
+    assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+    assert [m['number'] for m in trials] == [t.number for t in study.trials]
+    assert best and 'kiss_icp_node' in best[-1]
+    assert (out / 'best_params.yaml').is_file() and (out / 'summary.md').is_file()
