@@ -44,7 +44,8 @@ def test_inferred_from_the_bundled_node(ros_node, tmp_path):
     assert space['registration.convergence_criterion'].log  # a tolerance spanning decades
     assert all(h.startswith(('declared', 'bool')) for h in how.values())
     block = space_yaml(space)['parameters']
-    assert block['mapping.voxel_size'] == {'type': 'float', 'low': 0.01, 'high': 10.0}
+    assert block['mapping.voxel_size'] == {'type': 'float', 'low': 0.01, 'high': 10.0,
+                                           'log': True}  # spans three decades
 
 
 def test_tune_auto_against_a_running_node(tmp_path, small_bag):
