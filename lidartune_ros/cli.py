@@ -137,19 +137,22 @@ def _tune(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     import optuna
 
+    from lidartune_ros.html_report import write_report
     from lidartune_ros.report import write_trials_csv
     from lidartune_ros.storage import mask_url
     out = Path(args.out_dir)
+    summary = out / 'summary.json'
+    if not summary.is_file():
+        raise LidartuneError(f'{out}: no summary.json (is this the --out of a finished tune?)')
+    name = args.study or json.loads(summary.read_text())['study']
     storage = args.storage or f'sqlite:///{(out / "study.db").resolve()}'
-    if not args.storage and not (out / 'study.db').is_file():
-        raise LidartuneError(f'{out}: no study.db (give --storage)')
     try:
-        study = optuna.load_study(study_name=args.study, storage=storage)
+        study = optuna.load_study(study_name=name, storage=storage)
     except Exception as err:  # noqa: BLE001 - unknown study name or unreachable storage
-        raise LidartuneError(f'cannot load study {args.study!r} from {mask_url(storage)}: '
+        raise LidartuneError(f'cannot load study {name!r} from {mask_url(storage)}: '
                              f'{err}') from None
     write_trials_csv(out / 'trials.csv', study)
-    LOG.info('wrote %s', out / 'trials.csv')
+    LOG.info('wrote %s', write_report(out, study))
     return 0
 
 
@@ -241,7 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('report', help='write the report of a study in OUT_DIR')
     p.add_argument('out_dir')
     p.add_argument('--storage')
-    p.add_argument('--study', default='lidartune')
+    p.add_argument('--study', help='study name (default: from OUT_DIR/summary.json)')
     p.set_defaults(func=_report)
 
     p = sub.add_parser('kiss-icp-node', help='run the bundled KISS-ICP odometry node')

@@ -1,6 +1,7 @@
 """Study outputs: best_params.yaml, trials.csv, summary.md, TUM trajectories."""
 
 import csv
+import json
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -61,6 +62,14 @@ def summary_table(rows: Sequence[tuple[str, str, float, float]], unit: str) -> s
             change = f'{100.0 * (best - base) / base:+.1f} %' if base else 'n/a'
             lines.append(f'| **mean** | {split} | {base:.4f} | {best:.4f} | {change} |')
     return '\n'.join(lines) + '\n'
+
+
+def write_summary_json(out: Path, study_name: str, metric: str, unit: str,
+                       rows: Sequence[tuple[str, str, float, float]]) -> None:
+    """What ``lidartune report`` needs besides the study: names, units, the table rows."""
+    _atomic_write(out / 'summary.json', json.dumps(
+        {'study': study_name, 'metric': metric, 'unit': unit, 'rows': [list(r) for r in rows]},
+        indent=1))
 
 
 def write_summary(out: Path, study: optuna.Study, best: optuna.trial.FrozenTrial, metric: str,

@@ -19,12 +19,14 @@ from lidartune_ros import report
 from lidartune_ros.augment import augmented_copies
 from lidartune_ros.bag import GroundTruthSource, read_sequence
 from lidartune_ros.config import TunerConfig
+from lidartune_ros.html_report import write_report
 from lidartune_ros.errors import ConfigError, LidartuneError
 from lidartune_ros.objective import Evaluator, SequenceScore, aggregate
 from lidartune_ros.sequence import Sequence
 from lidartune_ros.space import (baseline, check_against_node, infer_space, space_table,
                                  space_yaml, suggest)
 from lidartune_ros.storage import open_study
+from lidartune_ros.trajectory import write_tum
 from lidartune_ros.workers import TrialGate, counted_trials, heartbeat
 
 LOG = logging.getLogger('lidartune')
@@ -230,9 +232,17 @@ class Tuner:
             report.write_trajectories(self.out, 'baseline', base_scores)
             report.write_trajectories(self.out, 'best', best_scores)
             rows += [(b.name, split, b.value, t.value) for b, t in zip(base_scores, best_scores)]
-        unit = '%' if self.cfg.objective.metric == 'kitti' else 'm'
-        return report.write_summary(self.out, self.study, chosen, self.cfg.objective.metric,
-                                    unit, rows)
+        unit = {'kitti': '%', 'drift': 'm+rad'}.get(self.cfg.objective.metric, 'm')
+        (self.out / 'trajectories').mkdir(exist_ok=True)
+        for seq in [*self.data.train_raw, *self.data.test]:
+            if seq.gt is not None:
+                write_tum(self.out / 'trajectories' / f'{seq.name}_gt.tum', seq.gt)
+        report.write_summary_json(self.out, self.study_name, self.cfg.objective.metric, unit,
+                                  rows)
+        table = report.write_summary(self.out, self.study, chosen, self.cfg.objective.metric,
+                                     unit, rows)
+        write_report(self.out, self.study)
+        return table
 
 
 def best_trial(study: optuna.Study) -> optuna.trial.FrozenTrial | None:

@@ -56,6 +56,7 @@ def test_live_mode_tunes_resumes_and_writes_loadable_best_params(tmp_path, small
     summary = (out / 'summary.md').read_text()
     assert '| small | train |' in summary and '| small_test | test |' in summary
     assert (out / 'trajectories' / 'small_test_best.tum').is_file()
+    assert (out / 'report.html').is_file() and (out / 'report' / 'history.png').is_file()
 
     # best_params.yaml is a params file the node loads
     params = yaml.safe_load((out / 'best_params.yaml').read_text())
