@@ -39,7 +39,7 @@ def main() -> None:
     for sensor in ('hdl64', 'vlp16'):
         n_rays = SCANNERS[sensor].n_beams * SCANNERS[sensor].n_columns
         for scene in ('urban', 'forest', 'highway', 'corridor'):
-            t = median_time(lambda: simulate(sensor, scene, 5, seed=1), repeats=3) / 5
+            t = median_time(lambda s=sensor, c=scene: simulate(s, c, 5, seed=1), repeats=3) / 5
             print(f'P6 simulate {sensor:7s} {scene:9s}: {1 / t:5.1f} scans/s '
                   f'({n_rays / t / 1e6:.2f} M rays/s; goal for hdl64 >= 10 scans/s)')
 

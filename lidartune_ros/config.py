@@ -85,7 +85,8 @@ class ObjectiveConfig:
 
 @dataclass(frozen=True)
 class ReplayConfig:
-    mode: str = 'lockstep'
+    mode: str = 'lockstep'          # lockstep | rate (wall-clock pacing x rate)
+    rate: float = 1.0
     scan_timeout_s: float = 5.0
     max_missing_fraction: float = 0.1
     max_step_m: float = 20.0        # a larger jump between scans is divergence
@@ -120,8 +121,9 @@ class TunerConfig:
 
 CHOICES = {'study.sampler.type': ('tpe', 'random'), 'target.mode': ('live', 'respawn'),
            'data.ground_truth.format': ('tum', 'kitti'),
-           'objective.metric': ('kitti', 'rpe', 'ape', 'drift'), 'study.pruner': ('none', 'median', 'wilcoxon'),
-           'replay.mode': ('lockstep',)}
+           'objective.metric': ('kitti', 'rpe', 'ape', 'drift'),
+           'study.pruner': ('none', 'median', 'wilcoxon'),
+           'replay.mode': ('lockstep', 'rate')}
 PARAM_TYPES = ('float', 'int', 'bool', 'categorical')
 AGGREGATE = re.compile(r'mean|max|mean\+(k|\d+(\.\d*)?)\*std')
 

@@ -84,6 +84,9 @@ class Evaluator:
     def replay(self, seq: Sequence, stop: Callable[[], bool]) -> ReplayResult:
         if seq.name not in self._messages:
             self._messages[seq.name] = cloud_messages(seq)
+        if self.cfg.replay.mode == 'rate':
+            return self.player.play_rate(seq, self._messages[seq.name], self.cfg.replay.rate,
+                                         alive=self.target.alive, stop=stop)
         return self.player.play(seq, self._messages[seq.name], alive=self.target.alive,
                                 stop=stop)
 

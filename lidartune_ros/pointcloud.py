@@ -12,7 +12,8 @@ import numpy as np
 from lidartune_ros.errors import SequenceError
 
 # sensor_msgs/PointField datatype codes
-_DATATYPES: dict[int, str] = {1: 'i1', 2: 'u1', 3: 'i2', 4: 'u2', 5: 'i4', 6: 'u4', 7: 'f4', 8: 'f8'}
+_DATATYPES: dict[int, str] = {1: 'i1', 2: 'u1', 3: 'i2', 4: 'u2', 5: 'i4', 6: 'u4', 7: 'f4',
+                              8: 'f8'}
 _CODES = {np.dtype(v).kind + str(np.dtype(v).itemsize): k for k, v in _DATATYPES.items()}
 TIME_FIELDS = ('t', 'time', 'timestamp', 'timestamps')
 
@@ -23,7 +24,8 @@ def cloud_dtype(fields: Sequence[Any], point_step: int, is_bigendian: bool) -> n
     names, formats, offsets = [], [], []
     for field in fields:
         if field.datatype not in _DATATYPES:
-            raise SequenceError(f'point field {field.name!r} has unknown datatype {field.datatype}')
+            raise SequenceError(f'point field {field.name!r} has unknown datatype '
+                                f'{field.datatype}')
         base = np.dtype(order + _DATATYPES[field.datatype])
         names.append(field.name)
         formats.append(base if field.count <= 1 else (base, (field.count,)))

@@ -59,6 +59,29 @@ class LockstepPlayer:
             raise ReplayError(f'node does not connect to {self.pub.topic_name} -> '
                               f'{self.sub.topic_name} within {timeout_s:g} s')
 
+    def play_rate(self, seq: Sequence, messages: list[PointCloud2], rate: float = 1.0,
+                  alive: Callable[[], bool] = lambda: True,
+                  stop: Callable[[], bool] = lambda: False) -> ReplayResult:
+        """Publish at the recorded pace x ``rate`` (for nodes that need real timing)."""
+        self._received.clear()
+        self.wait_connected(self.scan_timeout_s)
+        sent: dict[int, float] = {}
+        start, first = time.perf_counter(), int(seq.stamps_ns[0])
+        for stamp, msg in zip(seq.stamps_ns, messages):
+            due = start + (int(stamp) - first) * 1e-9 / rate
+            self._spin_until(lambda d=due: time.perf_counter() >= d or stop(), 3600.0)
+            if stop():
+                raise ReplayError('interrupted')
+            if not alive():
+                raise ReplayError('node died')
+            self.pub.publish(msg)
+            sent[int(stamp)] = time.perf_counter()
+        self._spin_until(lambda: len(self._received.keys() & sent.keys()) == len(sent)
+                         or not alive(), self.scan_timeout_s)
+        if not alive():
+            raise ReplayError('node died')
+        return self._result(seq, len(sent) - len(self._received.keys() & sent.keys()), [])
+
     def play(self, seq: Sequence, messages: list[PointCloud2] | None = None,
              alive: Callable[[], bool] = lambda: True,
              stop: Callable[[], bool] = lambda: False) -> ReplayResult:
@@ -73,7 +96,7 @@ class LockstepPlayer:
             stamp = int(stamp)
             start = time.perf_counter()
             self.pub.publish(msg)
-            got = self._spin_until(lambda: stamp in self._received or not alive(),
+            got = self._spin_until(lambda s=stamp: s in self._received or not alive(),
                                    self.scan_timeout_s)
             if not alive():
                 raise ReplayError('node died')
@@ -85,8 +108,11 @@ class LockstepPlayer:
             if timeouts >= MAX_CONSECUTIVE_TIMEOUTS:
                 raise ReplayError(f'node stopped publishing odometry: no answer to '
                                   f'{timeouts} scans in a row ({self.scan_timeout_s:g} s each)')
-        stamps = np.array(sorted(s for s in self._received if s in set(seq.stamps_ns.tolist())),
-                          dtype=np.int64)
+        return self._result(seq, missing, times)
+
+    def _result(self, seq: Sequence, missing: int, times: list[float]) -> ReplayResult:
+        wanted = set(seq.stamps_ns.tolist())
+        stamps = np.array(sorted(s for s in self._received if s in wanted), dtype=np.int64)
         poses = np.array([self._received[s] for s in stamps]).reshape(-1, 4, 4)
         return ReplayResult(Trajectory(stamps, poses), missing, np.array(times))
 

@@ -19,12 +19,18 @@ from lidartune_ros import report
 from lidartune_ros.augment import augmented_copies
 from lidartune_ros.bag import GroundTruthSource, read_sequence
 from lidartune_ros.config import TunerConfig
-from lidartune_ros.html_report import write_report
 from lidartune_ros.errors import ConfigError, LidartuneError
+from lidartune_ros.html_report import write_report
 from lidartune_ros.objective import Evaluator, SequenceScore, aggregate
 from lidartune_ros.sequence import Sequence
-from lidartune_ros.space import (baseline, check_against_node, infer_space, space_table,
-                                 space_yaml, suggest)
+from lidartune_ros.space import (
+    baseline,
+    check_against_node,
+    infer_space,
+    space_table,
+    space_yaml,
+    suggest,
+)
 from lidartune_ros.storage import open_study
 from lidartune_ros.trajectory import write_tum
 from lidartune_ros.workers import TrialGate, counted_trials, heartbeat
@@ -165,11 +171,17 @@ class Tuner:
         best = best_trial(study)
         value = 'n/a' if trial.values is None else '/'.join(f'{v:.4f}' for v in trial.values)
         best_txt = 'n/a' if best is None else f'{best.values[0]:.4f}'
-        LOG.info('trial %d %s value=%s best=%s  [%d/%d]', trial.number, trial.state.name,
-                 value, best_txt, counted_trials(study), self.cfg.study.n_trials)
+        self._done_here += 1
+        counted = counted_trials(study)
+        per_trial = (time.monotonic() - self._started) / self._done_here
+        remaining = max(self.cfg.study.n_trials - counted, 0)
+        eta = remaining * per_trial / self.cfg.study.workers
+        LOG.info('trial %d %s value=%s best=%s  [%d/%d, ETA %s]', trial.number, trial.state.name,
+                 value, best_txt, counted, self.cfg.study.n_trials, _duration(eta))
 
     def run(self, n_trials: int) -> None:
         """Run until the study holds ``n_trials`` trials, shared with any other worker."""
+        self._started, self._done_here = time.monotonic(), 0
         gate = TrialGate(self.storage, self.study_name)
         with gate():
             if not self.study.get_trials(deepcopy=False):  # trial 0: the node's own values
@@ -243,6 +255,12 @@ class Tuner:
                                      unit, rows)
         write_report(self.out, self.study)
         return table
+
+
+def _duration(seconds: float) -> str:
+    minutes, secs = divmod(int(seconds), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f'{hours}h{minutes:02d}m' if hours else f'{minutes}m{secs:02d}s'
 
 
 def best_trial(study: optuna.Study) -> optuna.trial.FrozenTrial | None:

@@ -6,8 +6,14 @@ import numpy as np
 import pytest
 
 from lidartune_ros import pointcloud
-from lidartune_ros.augment import (AugmentConfig, add_range_noise, augmented_copies,
-                                   augmented_copy, random_transforms, reverse)
+from lidartune_ros.augment import (
+    AugmentConfig,
+    add_range_noise,
+    augmented_copies,
+    augmented_copy,
+    random_transforms,
+    reverse,
+)
 from lidartune_ros.errors import ConfigError
 
 NO_NOISE = AugmentConfig(copies=4, range_noise=0.0)
@@ -27,8 +33,8 @@ def test_transform_keeps_world_geometry_exactly_without_noise(small_seq):
     copy = augmented_copy(small_seq, NO_NOISE, 0)
     assert not NO_NOISE.is_reversed(0)
     for i in range(len(small_seq)):
-        moved = np.linalg.norm(pointcloud.xyz(copy.clouds[i]) - pointcloud.xyz(small_seq.clouds[i]),
-                               axis=1)
+        before, after = pointcloud.xyz(small_seq.clouds[i]), pointcloud.xyz(copy.clouds[i])
+        moved = np.linalg.norm(after - before, axis=1)
         assert moved.max() > 1e-4  # the cloud itself did move
         np.testing.assert_allclose(_world(copy, i), _world(small_seq, i), atol=2e-5)
 
@@ -123,3 +129,31 @@ def test_extras_dropout_sectors_rings_range(small_seq):
 def test_bad_knob_names_the_key():
     with pytest.raises(ConfigError, match='augmentation.reverse_fraction'):
         AugmentConfig(reverse_fraction=1.5)
+
+
+def test_kiss_icp_tracks_an_augmented_copy_about_as_well_as_the_original():
+    """Augmentation perturbs, it does not corrupt: RPE within 10 % of the original's.
+
+    Deskew off: a per-frame rigid jump breaks the constant-velocity model KISS-ICP deskews
+    with (measured: +25..35 % RPE with deskew, +4..8 % without, on this sequence).
+    """
+    from kiss_icp.kiss_icp import KissICP
+
+    from lidartune_ros.metrics import evaluate
+    from lidartune_ros.nodes.kiss_icp import TUNABLES, kiss_config
+    from lidartune_ros.simulate import simulate
+    from lidartune_ros.trajectory import Trajectory
+
+    def rpe(seq) -> float:
+        values = {**{n: t.default for n, t in TUNABLES.items()}, 'data.deskew': False}
+        odometry = KissICP(kiss_config(values))
+        poses = []
+        for cloud in seq.clouds:
+            odometry.register_frame(pointcloud.xyz(cloud), cloud['t'].astype(np.float64))
+            poses.append(odometry.last_pose.copy())
+        return evaluate('rpe', seq.gt, Trajectory(seq.stamps_ns, np.array(poses))).value
+
+    seq = simulate('vlp16', 'urban', 60, seed=8, name='rpe')
+    original = rpe(seq)
+    copies = [rpe(augmented_copy(seq, AugmentConfig(), i)) for i in (0, 1)]
+    assert np.median(copies) == pytest.approx(original, rel=0.10)

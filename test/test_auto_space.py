@@ -10,6 +10,7 @@ from lidartune_ros.config import TargetConfig
 from lidartune_ros.rosenv import ros_environment
 from lidartune_ros.space import infer_space, space_yaml
 from lidartune_ros.target import ParamInfo, Target
+
 from conftest import NODE_COMMAND, cli
 
 

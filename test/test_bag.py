@@ -8,8 +8,16 @@ import pytest
 from rosbags.rosbag2 import Writer
 from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__String as String
 
-from lidartune_ros.bag import (CLOUD_TYPE, ROSBAGS_MSGS, TYPESTORE, GroundTruthSource,
-                               cloud_message, read_sequence, read_trajectory, write_sequence)
+from lidartune_ros.bag import (
+    CLOUD_TYPE,
+    ROSBAGS_MSGS,
+    TYPESTORE,
+    GroundTruthSource,
+    cloud_message,
+    read_sequence,
+    read_trajectory,
+    write_sequence,
+)
 from lidartune_ros.errors import SequenceError
 from lidartune_ros.trajectory import Trajectory, write_tum
 

@@ -6,6 +6,7 @@ import shutil
 import pytest
 
 from lidartune_ros.trajectory import write_tum
+
 from conftest import cli
 
 

@@ -1,5 +1,6 @@
 """The bundled KISS-ICP node, driven through real ROS services from another process."""
 
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -7,9 +8,10 @@ import pytest
 
 from lidartune_ros.config import TargetConfig
 from lidartune_ros.errors import NodeError
-from lidartune_ros.replay import LockstepPlayer
+from lidartune_ros.replay import LockstepPlayer, cloud_messages
 from lidartune_ros.rosenv import is_loopback_environment, ros_environment
 from lidartune_ros.target import Target
+
 from conftest import NODE_COMMAND
 
 
@@ -84,3 +86,14 @@ def test_set_and_reset_changes_behaviour(target, player, small_seq):
     target.reset()
     again = player.play(short, alive=target.alive).trajectory
     np.testing.assert_allclose(again.poses, base.poses, atol=1e-9)  # reset restores it
+
+
+def test_rate_mode_replays_at_the_recorded_pace(target, player, small_seq):
+    target.reset()
+    start = time.perf_counter()
+    result = player.play_rate(small_seq, cloud_messages(small_seq), rate=2.0,
+                              alive=target.alive)
+    took = time.perf_counter() - start
+    span = (small_seq.stamps_ns[-1] - small_seq.stamps_ns[0]) * 1e-9 / 2.0
+    assert took >= span
+    assert result.n_missing <= 1 and len(result.trajectory) >= len(small_seq) - 1

@@ -11,6 +11,7 @@ import optuna
 import yaml
 
 from lidartune_ros.rosenv import ros_environment
+
 from conftest import NODE_COMMAND, wait_for
 
 SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}}
@@ -52,12 +53,17 @@ def _children(pid: int) -> list[int]:
     return [int(p) for p in found.split()]
 
 
+def _wait_mid_trial(out: Path, completed: int) -> None:
+    """Until ``completed`` trials are done and the next one runs."""
+    assert wait_for(lambda: _n(out, optuna.trial.TrialState.COMPLETE) >= completed, 120)
+    assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
+
+
 def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag):
     out = tmp_path / 'out'
     tuner = _start_tuner(_config(tmp_path, small_bag, 50), out)
     try:
-        assert wait_for(lambda: _n(out, optuna.trial.TrialState.COMPLETE) >= 2, 120)
-        assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
+        _wait_mid_trial(out, 2)
         tuner.send_signal(signal.SIGINT)
         log, _ = tuner.communicate(timeout=60)
     finally:
@@ -76,8 +82,7 @@ def test_node_killed_mid_trial_fails_that_trial_and_the_study_goes_on(tmp_path, 
     out = tmp_path / 'out'
     tuner = _start_tuner(_config(tmp_path, small_bag, 5), out)
     try:
-        assert wait_for(lambda: _n(out, optuna.trial.TrialState.COMPLETE) >= 1, 120)
-        assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
+        _wait_mid_trial(out, 1)
         time.sleep(0.5)  # inside the replay
         nodes = _children(tuner.pid)
         assert nodes, 'the tuner started no node'

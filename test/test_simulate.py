@@ -14,6 +14,7 @@ from lidartune_ros.simulate import SCANNERS, SCENE_SPEED, scan, sensor_poses, si
 from lidartune_ros.simulate.motion import car_path, kitti_path
 from lidartune_ros.simulate.world import make_world
 from lidartune_ros.trajectory import Trajectory
+
 from conftest import ROOT
 
 KITTI = ROOT.parent / 'shared' / 'data' / 'kitti_trajectories'

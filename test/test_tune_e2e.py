@@ -13,6 +13,7 @@ import yaml
 from lidartune_ros.config import TargetConfig
 from lidartune_ros.rosenv import ros_environment
 from lidartune_ros.target import Target
+
 from conftest import NODE_COMMAND, cli, nodes_in_this_domain, wait_for
 
 SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.3, 'high': 2.0},

@@ -13,6 +13,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from lidartune_ros.rosenv import ros_environment
+
 from conftest import NODE_COMMAND, wait_for
 
 

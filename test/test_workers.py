@@ -3,7 +3,6 @@
 import signal
 import subprocess
 import sys
-import time
 import uuid
 from pathlib import Path
 
@@ -13,6 +12,7 @@ import yaml
 
 from lidartune_ros.rosenv import ros_environment
 from lidartune_ros.storage import mask_url
+
 from conftest import NODE_COMMAND, wait_for
 
 POSTGRES = 'postgresql+psycopg2://postgres@127.0.0.1:5432/test'

@@ -14,8 +14,12 @@ import rclpy.executors
 from kiss_icp.config import KISSConfig
 from kiss_icp.kiss_icp import KissICP
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -46,8 +50,8 @@ TUNABLES: dict[str, Tunable] = {
     'mapping.max_points_per_voxel': Tunable(20, 1, 200, 'points kept per map voxel'),
     'adaptive_threshold.initial_threshold': Tunable(2.0, 0.01, 20.0,
                                                     'initial correspondence threshold [m]'),
-    'adaptive_threshold.min_motion_th': Tunable(0.1, 0.0, 5.0,
-                                                'motion below this does not adapt the threshold [m]'),
+    'adaptive_threshold.min_motion_th': Tunable(
+        0.1, 0.0, 5.0, 'motion below this does not adapt the threshold [m]'),
     'registration.max_num_iterations': Tunable(500, 1, 10000, 'ICP iterations at most'),
     'registration.convergence_criterion': Tunable(0.0001, 1e-9, 1.0,
                                                   'ICP stops when the update is below this'),
