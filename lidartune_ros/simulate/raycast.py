@@ -38,7 +38,7 @@ def _box_spans(ox, oy, ux, uy, cx, cy, a, b, yaw):
 
 
 def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.ndarray,
-         max_range: float, k_nearest: int = 16) -> tuple[np.ndarray, np.ndarray]:
+         max_range: float, k_nearest: int = 12) -> tuple[np.ndarray, np.ndarray]:
     """Horizontal hit distance (C, B; inf for no return) and intensity of each ray.
 
     ``origins`` (C, 3) and world-frame ``azimuths`` (C,) per firing column, ``tan_el`` (B,)
@@ -62,11 +62,13 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
         k = min(k_nearest, s_in.shape[1])
         near = np.argpartition(s_in, k - 1, axis=1)[:, :k] if s_in.shape[1] > k else \
             np.broadcast_to(np.arange(k), (n_cols, k))
-        s_in = np.take_along_axis(s_in, near, 1)[:, None, :]
-        s_out = np.take_along_axis(s_out, near, 1)[:, None, :]
+        f32 = np.float32  # per ray and prism: float32 (um at 100 m) halves the memory traffic
+        s_in = np.take_along_axis(s_in, near, 1)[:, None, :].astype(f32)
+        s_out = np.take_along_axis(s_out, near, 1)[:, None, :].astype(f32)
         prism = order[near]
-        zmin, zmax = world.zmin[prism][:, None, :], world.zmax[prism][:, None, :]
-        tau, z0 = tan_el[None, :, None], oz[:, None, None]
+        zmin = world.zmin[prism][:, None, :].astype(f32)
+        zmax = world.zmax[prism][:, None, :].astype(f32)
+        tau, z0 = tan_el[None, :, None].astype(f32), oz[:, None, None].astype(f32)
         s0 = np.maximum(s_in, 0.0)
         z_at = z0 + s0 * tau
         with np.errstate(divide='ignore', invalid='ignore'):
@@ -76,7 +78,7 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
                        np.where(z_at > zmax, s_top, s_bottom))
         hit = np.where(np.isfinite(s_in) & (hit >= s0) & (hit <= s_out), hit, _INF)
         first = np.argmin(hit, axis=2)
-        best = np.take_along_axis(hit, first[..., None], 2)[..., 0]
+        best = np.take_along_axis(hit, first[..., None], 2)[..., 0].astype(np.float64)
         # a wall hit below the terrain means the ray met the ground first: no return there
         hx, hy = ox[:, None] + best * ux[:, None], oy[:, None] + best * uy[:, None]
         with np.errstate(invalid='ignore'):
@@ -97,8 +99,9 @@ def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
     by sampling the bracket, then refined by bisection.
     """
     terrain = world.terrain
-    ox, oy, oz, ux, uy = (v[:, None] for v in (ox, oy, oz, ux, uy))
-    tau = tan_el[None, :]
+    # float32 is plenty for the ground (mm at km) and twice as fast in the sines below
+    ox, oy, oz, ux, uy = (v[:, None].astype(np.float32) for v in (ox, oy, oz, ux, uy))
+    tau = tan_el[None, :].astype(np.float32)
     descent = terrain.slope_x * ux + terrain.slope_y * uy - tau  # ray's drop toward the plane
     above = oz - terrain.slope_x * ox - terrain.slope_y * oy      # sensor height over the plane
     bound = float(np.abs(terrain.waves[:, 0]).sum()) if len(terrain.waves) else 0.0
@@ -113,7 +116,8 @@ def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
         return oz[..., None] + dist * tau[..., None] - terrain.height(
             ox[..., None] + dist * ux[..., None], oy[..., None] + dist * uy[..., None])
 
-    steps = near[..., None] + (far - near)[..., None] * np.linspace(0.0, 1.0, samples + 1)
+    fractions = np.linspace(0, 1, samples + 1, dtype=np.float32)
+    steps = near[..., None] + (far - near)[..., None] * fractions
     below = clearance(steps) <= 0
     found = below.any(axis=2) & down & (far > near)
     k = np.clip(np.argmax(below, axis=2), 1, samples)
@@ -131,4 +135,4 @@ def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
         under = c_root <= 0
         lo, c_lo = np.where(under, lo, root), np.where(under, c_lo, c_root)
         hi, c_hi = np.where(under, root, hi), np.where(under, c_root, c_hi)
-    return np.where(found, root, _INF)
+    return np.where(found, root.astype(np.float64), _INF)

@@ -31,9 +31,11 @@ class Terrain:
                    np.concatenate(rows) if rows else np.zeros((0, 4)))
 
     def height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        h = self.slope_x * x + self.slope_y * y
-        for a, kx, ky, phase in self.waves:
-            h = h + a * np.sin(kx * x + ky * y + phase)
+        """Ground height at (x, y), in the dtype of ``x``."""
+        dtype = np.result_type(x, np.float32)
+        h = (self.slope_x * x + self.slope_y * y).astype(dtype, copy=False)
+        for a, kx, ky, phase in self.waves.astype(dtype):
+            h += a * np.sin(kx * x + ky * y + phase)
         return h
 
     def slope_along(self, x: np.ndarray, y: np.ndarray, ux: np.ndarray,
