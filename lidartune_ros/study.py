@@ -5,7 +5,6 @@ import os
 import signal
 import socket
 import time
-import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -33,10 +32,9 @@ from lidartune_ros.space import (
 )
 from lidartune_ros.storage import open_study
 from lidartune_ros.trajectory import write_tum
-from lidartune_ros.workers import TrialGate, counted_trials, heartbeat
+from lidartune_ros.workers import TrialGate, counted_trials, heartbeat, run_shared
 
 LOG = logging.getLogger('lidartune')
-WAITING, RUNNING = optuna.trial.TrialState.WAITING, optuna.trial.TrialState.RUNNING
 
 
 @dataclass(frozen=True)
@@ -186,23 +184,8 @@ class Tuner:
         with gate():
             if not self.study.get_trials(deepcopy=False):  # trial 0: the node's own values
                 self.study.enqueue_trial(self.baseline, user_attrs={'baseline': True})
-        with sigterm_as_interrupt(), warnings.catch_warnings():
-            # heartbeats with ask/tell are ours (workers.heartbeat), not Study.optimize's
-            warnings.filterwarnings('ignore', 'Heartbeat of storage', UserWarning)
-            warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
-            while not self.control.hold():
-                optuna.storages.fail_stale_trials(self.study)
-                with gate():
-                    open_trials = self.study.get_trials(deepcopy=False, states=(WAITING, RUNNING))
-                    full = counted_trials(self.study) >= n_trials
-                    if full and not open_trials:
-                        break
-                    waiting = any(t.state == WAITING for t in open_trials)
-                    trial = self.study.ask() if waiting or not full else None
-                if trial is None:  # others still run trials; one may be stale and retried
-                    time.sleep(1.0)
-                    continue
-                self._run_trial(trial)
+        with sigterm_as_interrupt():
+            run_shared(self.study, gate, n_trials, self._run_trial, self.control.hold)
 
     def _run_trial(self, trial: optuna.Trial) -> None:
         """One trial, told to the study as COMPLETE, PRUNED or FAIL (never a penalty)."""

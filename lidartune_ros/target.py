@@ -151,8 +151,10 @@ class Target:
         """live mode: use the running node, or start it once from ``target.command``."""
         if self.process is not None and self.process.alive():
             return
-        if self.process is None and self.params.wait_for_services(timeout_sec=1.0):
-            return
+        if self.process is None:  # someone else's node: give it time to show up
+            patience = 1.0 if self.cfg.command else self.cfg.startup_timeout_s
+            if self.params.wait_for_services(timeout_sec=patience) and self._answers():
+                return
         self.start()
 
     def stop(self) -> None:

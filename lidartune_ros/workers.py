@@ -10,8 +10,10 @@ import os
 import subprocess
 import sys
 import threading
+import time
+import warnings
 import zlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -19,6 +21,8 @@ import optuna
 from optuna.storages import BaseStorage
 
 from lidartune_ros.rosenv import MAX_DOMAIN_ID, ros_environment
+
+WAITING, RUNNING = optuna.trial.TrialState.WAITING, optuna.trial.TrialState.RUNNING
 
 
 class TrialGate:
@@ -87,6 +91,33 @@ def counted_trials(study: optuna.Study) -> int:
     for t in trials:
         retried.update(t.system_attrs.get('retry_history', []))
     return sum(1 for t in trials if t.number not in retried)
+
+
+def run_shared(study: optuna.Study, gate: TrialGate, n_trials: int,
+               run_trial: Callable[[optuna.Trial], None],
+               hold: Callable[[], bool] = lambda: False) -> None:
+    """Ask and run trials until the study holds ``n_trials`` (with every other worker).
+
+    Stale trials of dead workers are failed (and re-queued by the storage's callback) on
+    the way; ``hold`` blocks while paused and says when to stop early.
+    """
+    with warnings.catch_warnings():
+        # heartbeats with ask/tell are ours (``heartbeat``), not Study.optimize's
+        warnings.filterwarnings('ignore', 'Heartbeat of storage', UserWarning)
+        warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
+        while not hold():
+            optuna.storages.fail_stale_trials(study)
+            with gate():
+                open_trials = study.get_trials(deepcopy=False, states=(WAITING, RUNNING))
+                full = counted_trials(study) >= n_trials
+                if full and not open_trials:
+                    return
+                waiting = any(t.state == WAITING for t in open_trials)
+                trial = study.ask() if waiting or not full else None
+            if trial is None:  # others still run trials; one may be stale and retried
+                time.sleep(1.0)
+                continue
+            run_trial(trial)
 
 
 def worker_domain(base: int, index: int) -> int:

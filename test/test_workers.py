@@ -62,13 +62,13 @@ def _load(config: Path, storage: str) -> optuna.Study:
 
 
 def test_three_workers_share_one_study_exactly(tmp_path, small_bag, storage):
-    config, out = _config(tmp_path, small_bag, 7, 3), tmp_path / 'out'
+    config, out = _config(tmp_path, small_bag, 12, 3), tmp_path / 'out'
     proc = _tune(config, out, storage)
     log, _ = proc.communicate(timeout=600)
     assert proc.returncode == 0, log[-3000:]
     study = _load(config, storage)
     numbers = [t.number for t in study.trials]
-    assert sorted(numbers) == list(range(7))
+    assert sorted(numbers) == list(range(12))
     assert all(t.state == COMPLETE for t in study.trials)
     baselines = [t for t in study.trials if t.user_attrs.get('baseline')]
     assert len(baselines) == 1 and baselines[0].number == 0
@@ -76,14 +76,14 @@ def test_three_workers_share_one_study_exactly(tmp_path, small_bag, storage):
     assert len(set(params)) == len(params), 'a parameter set ran twice'
     worker_logs = sorted(p.name for p in out.glob('worker*.log'))
     assert worker_logs == ['worker1.log', 'worker2.log']
-    ran = [p.read_text().count(' COMPLETE ') for p in out.glob('worker*.log')]
-    assert sum(ran) >= 1, 'only the main process ran trials'
+    workers = {t.user_attrs['worker'] for t in study.trials}
+    assert len(workers) >= 2, f'one process ran every trial: {workers}'
     assert 'secret' not in log and mask_url(storage) in log
 
 
 def test_worker_killed_mid_trial_is_failed_stale_and_retried(tmp_path, small_bag):
     storage = _postgres_or_skip()
-    config, out = _config(tmp_path, small_bag, 6, 2), tmp_path / 'out'
+    config, out = _config(tmp_path, small_bag, 14, 2), tmp_path / 'out'
     proc = _tune(config, out, storage)
     try:
         def worker_in_a_trial() -> int | None:
@@ -109,4 +109,4 @@ def test_worker_killed_mid_trial_is_failed_stale_and_retried(tmp_path, small_bag
     assert len(failed) == 1 and len(retries) == 1
     assert retries[0].system_attrs['failed_trial'] == failed[0].number
     assert retries[0].params == failed[0].params and retries[0].state == COMPLETE
-    assert len(study.get_trials(states=(COMPLETE,))) == 6
+    assert len(study.get_trials(states=(COMPLETE,))) == 14

@@ -1,0 +1,108 @@
+"""Issue 8: storage overhead per trial with 8 workers, and 2 workers vs 1 on real odometry.
+
+    python benchmarks/workers.py [--skip-odometry]
+
+A. A trivial objective, 8 worker processes sharing one study through ``run_shared`` (the
+   tuner's own loop: lock, ask, heartbeat, tell): wall time x workers / trials = what the
+   storage costs a trial. SQLite (file lock), Optuna's JournalFileBackend, PostgreSQL.
+B. ``lidartune tune`` on a small simulated bag with 1 and 2 workers (each node on one ICP
+   thread): trials per hour from the trials' own start/end times.
+"""
+
+import argparse
+import multiprocessing
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+import optuna
+import yaml
+
+from lidartune_ros.config import StudyConfig
+from lidartune_ros.storage import open_study
+from lidartune_ros.workers import TrialGate, heartbeat, run_shared
+
+POSTGRES = 'postgresql+psycopg2://postgres@127.0.0.1:5432/test'
+
+
+def _worker(url: str, name: str, n_trials: int) -> None:
+    optuna.logging.set_verbosity(optuna.logging.ERROR)
+    study = open_study(url, name, StudyConfig(name=name))
+
+    def run_trial(trial: optuna.Trial) -> None:
+        with heartbeat(study._storage, trial):  # noqa: SLF001
+            study.tell(trial, trial.suggest_float('x', -1, 1) ** 2)
+
+    run_shared(study, TrialGate(url, name), n_trials, run_trial)
+
+
+def storage_overhead(url: str, workers: int = 8, n_trials: int = 320) -> float:
+    name = f'bench_{uuid.uuid4().hex[:8]}'
+    open_study(url, name, StudyConfig(name=name))
+    ctx = multiprocessing.get_context('spawn')
+    procs = [ctx.Process(target=_worker, args=(url, name, n_trials)) for _ in range(workers)]
+    start = time.perf_counter()
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join()
+    wall = time.perf_counter() - start
+    study = optuna.load_study(study_name=name, storage=url)
+    assert len(study.trials) == n_trials, len(study.trials)
+    return wall * workers / n_trials
+
+
+def trials_per_hour(workers: int, bag: Path, tmp: Path) -> float:
+    cfg = {'study': {'name': f'speed{workers}', 'n_trials': 8, 'workers': workers,
+                     'sampler': {'type': 'random', 'seed': 0}},
+           'target': {'node': '/kiss_icp_node',
+                      'command': ['lidartune', 'kiss-icp-node', '--ros-args', '-r',
+                                  'pointcloud_topic:=/points', '-p',
+                                  'registration.max_num_threads:=1']},
+           'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.8, 'high': 1.5}},
+           'data': {'train': [str(bag)]}, 'objective': {'metric': 'rpe'}}
+    config = tmp / f'speed{workers}.yaml'
+    config.write_text(yaml.safe_dump(cfg))
+    out = tmp / f'out{workers}'
+    exe = str(Path(sys.executable).parent / 'lidartune')
+    subprocess.run([exe, 'tune', str(config), '--out', str(out)], check=True,
+                   capture_output=True)
+    study = optuna.load_study(study_name=f'speed{workers}',
+                              storage=f'sqlite:///{out / "study.db"}')
+    first = min(t.datetime_start for t in study.trials)
+    last = max(t.datetime_complete for t in study.trials)
+    return len(study.trials) / (last - first).total_seconds() * 3600
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument('--skip-odometry', action='store_true')
+    args = parser.parse_args()
+    tmp = Path(tempfile.mkdtemp())
+    urls = {'sqlite (file lock)': f'sqlite:///{tmp / "bench.db"}',
+            'journal file': f'journal:///{tmp / "bench.log"}', 'postgresql': POSTGRES}
+    for label, url in urls.items():
+        try:
+            ms = 1e3 * storage_overhead(url)
+        except Exception as err:  # noqa: BLE001 - e.g. no PostgreSQL server here
+            print(f'A. {label}: not measured ({type(err).__name__}: {err})')
+            continue
+        print(f'A. storage overhead per trial, 8 workers, {label}: {ms:.1f} ms'
+              + ('  (goal <= 50 ms)' if label == 'postgresql' else ''))
+    if args.skip_odometry:
+        return
+    from lidartune_ros.bag import write_sequence
+    from lidartune_ros.rosenv import apply_ros_environment
+    from lidartune_ros.simulate import simulate
+    apply_ros_environment(61)
+    bag = write_sequence(tmp / 'bag', simulate('vlp16', 'urban', 40, seed=4))
+    one, two = trials_per_hour(1, bag, tmp), trials_per_hour(2, bag, tmp)
+    print(f'B. trials/hour: 1 worker {one:.0f}, 2 workers {two:.0f} -> {two / one:.2f}x '
+          f'(goal >= 1.8x on 2 cores)')
+
+
+if __name__ == '__main__':
+    main()
