@@ -22,15 +22,16 @@ import optuna
 import yaml
 
 from lidartune_ros.config import StudyConfig
-from lidartune_ros.storage import open_study
+from lidartune_ros.storage import make_storage, open_study
 from lidartune_ros.workers import TrialGate, heartbeat, run_shared
 
 POSTGRES = 'postgresql+psycopg2://postgres@127.0.0.1:5432/test'
 
 
-def _worker(url: str, name: str, n_trials: int) -> None:
+def _worker(url: str, name: str, n_trials: int, ready) -> None:
     optuna.logging.set_verbosity(optuna.logging.ERROR)
     study = open_study(url, name, StudyConfig(name=name))
+    ready.wait()  # imports and connections are not the storage's cost per trial
 
     def run_trial(trial: optuna.Trial) -> None:
         with heartbeat(study._storage, trial):  # noqa: SLF001
@@ -43,14 +44,17 @@ def storage_overhead(url: str, workers: int = 8, n_trials: int = 320) -> float:
     name = f'bench_{uuid.uuid4().hex[:8]}'
     open_study(url, name, StudyConfig(name=name))
     ctx = multiprocessing.get_context('spawn')
-    procs = [ctx.Process(target=_worker, args=(url, name, n_trials)) for _ in range(workers)]
-    start = time.perf_counter()
+    ready = ctx.Barrier(workers + 1)
+    procs = [ctx.Process(target=_worker, args=(url, name, n_trials, ready))
+             for _ in range(workers)]
     for p in procs:
         p.start()
+    ready.wait()
+    start = time.perf_counter()
     for p in procs:
         p.join()
     wall = time.perf_counter() - start
-    study = optuna.load_study(study_name=name, storage=url)
+    study = optuna.load_study(study_name=name, storage=make_storage(url))
     assert len(study.trials) == n_trials, len(study.trials)
     return wall * workers / n_trials
 

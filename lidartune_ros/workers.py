@@ -23,6 +23,7 @@ from optuna.storages import BaseStorage
 from lidartune_ros.rosenv import MAX_DOMAIN_ID, ros_environment
 
 WAITING, RUNNING = optuna.trial.TrialState.WAITING, optuna.trial.TrialState.RUNNING
+COUNTED = (WAITING, RUNNING, optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
 
 
 class TrialGate:
@@ -85,12 +86,14 @@ def heartbeat(storage: BaseStorage, trial: optuna.Trial) -> Iterator[None]:
 
 
 def counted_trials(study: optuna.Study) -> int:
-    """Trials toward ``n_trials``: all but the stale ones that were retried."""
-    trials = study.get_trials(deepcopy=False)
-    retried = set()
-    for t in trials:
-        retried.update(t.system_attrs.get('retry_history', []))
-    return sum(1 for t in trials if t.number not in retried)
+    """Trials toward ``n_trials``: all but those a dead worker left (failed stale, retried).
+
+    A trial the tuner itself fails carries a ``fail_reason``; a stale one does not. Counted
+    without reading every trial, so the cost per trial does not grow with the study.
+    """
+    failed = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,))
+    stale = sum(1 for t in failed if 'fail_reason' not in t.user_attrs)
+    return len(study.get_trials(deepcopy=False, states=COUNTED)) + len(failed) - stale
 
 
 def run_shared(study: optuna.Study, gate: TrialGate, n_trials: int,
