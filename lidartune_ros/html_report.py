@@ -7,6 +7,7 @@ and pruned/failed trials with their reasons.
 
 import html
 import json
+import warnings
 from collections import Counter
 from pathlib import Path
 
@@ -46,14 +47,16 @@ def _history(study: optuna.Study, folder: Path) -> str:
 
 def _importances(study: optuna.Study, folder: Path) -> str | None:
     try:
-        scores = optuna.importance.get_param_importances(
-            study, target=(lambda t: t.values[0]) if len(study.directions) > 1 else None)
+        with warnings.catch_warnings():  # PED-ANOVA says it ranks for low targets: we minimise
+            warnings.simplefilter('ignore', UserWarning)
+            scores = optuna.importance.get_param_importances(
+                study, target=(lambda t: t.values[0]) if len(study.directions) > 1 else None)
     except (RuntimeError, ValueError):
         return None  # too few completed trials, or nothing varied
     fig, ax = plt.subplots(figsize=(6.4, 0.5 + 0.4 * len(scores)))
     names = list(scores)[::-1]
     ax.barh(names, [scores[n] for n in names])
-    ax.set_xlabel('importance (fANOVA)')
+    ax.set_xlabel("importance (Optuna's default evaluator)")
     return _save(fig, folder / 'importances.png')
 
 

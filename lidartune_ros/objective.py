@@ -10,7 +10,7 @@ import numpy as np
 from lidartune_ros import pointcloud
 from lidartune_ros.config import TunerConfig
 from lidartune_ros.drift import loop_drift
-from lidartune_ros.errors import MetricError, ReplayError
+from lidartune_ros.errors import MetricError, NodeError, ReplayError
 from lidartune_ros.metrics import MetricResult, evaluate
 from lidartune_ros.replay import LockstepPlayer, ReplayResult, cloud_messages
 from lidartune_ros.sequence import Sequence
@@ -78,8 +78,15 @@ class Evaluator:
             self.target.verify(values)
         else:
             self.target.ensure_live()
-            self.target.set(values)
-            self.target.reset()
+            try:
+                self.target.set(values)
+                self.target.reset()
+            except NodeError:
+                if not self.target.cfg.command:
+                    raise
+                self.target.start()  # the node we started stopped answering: start it anew
+                self.target.set(values)
+                self.target.reset()
 
     def replay(self, seq: Sequence, stop: Callable[[], bool]) -> ReplayResult:
         if seq.name not in self._messages:

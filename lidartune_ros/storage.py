@@ -31,7 +31,9 @@ def make_pruner(name: str) -> optuna.pruners.BasePruner:
     if name == 'median':
         return optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=0)
     if name == 'wilcoxon':
-        return optuna.pruners.WilcoxonPruner(p_threshold=0.1)
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
+            return optuna.pruners.WilcoxonPruner(p_threshold=0.1)
     return optuna.pruners.NopPruner()
 
 

@@ -1,5 +1,6 @@
 """Faults during a study: the node dies, the tuner is interrupted; nothing finished is lost."""
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -112,4 +113,44 @@ def test_node_that_rejects_a_value_fails_the_trial_with_its_reason(tmp_path, sma
     assert len(study.trials) == 2
     assert all(t.state == optuna.trial.TrialState.FAIL for t in study.trials)
     assert all('min_range must be below' in t.user_attrs['fail_reason'] for t in study.trials)
+    assert tuner.returncode == 0, log[-2000:]
+
+
+def test_node_command_never_goes_through_a_shell(tmp_path):
+    from lidartune_ros.target import NodeProcess
+    marker = tmp_path / 'pwned'
+    proc = NodeProcess(['echo', f'value; touch {marker}', f'$(touch {marker})'],
+                       ros_environment(), tmp_path / 'echo.log')
+    proc.proc.wait(10)
+    proc.stop()
+    assert not marker.exists()
+    assert f'value; touch {marker}' in (tmp_path / 'echo.log').read_text()
+
+
+def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, small_bag):
+    out = tmp_path / 'out'
+    config = _config(tmp_path, small_bag, 2)
+    data = yaml.safe_load(config.read_text())
+    data['replay'] = {'scan_timeout_s': 1.0}
+    config.write_text(yaml.safe_dump(data))
+    tuner = _start_tuner(config, out)
+    nodes = []
+    try:
+        _wait_mid_trial(out, 1)
+        nodes = _children(tuner.pid)
+        for pid in nodes:
+            os.kill(pid, signal.SIGSTOP)  # alive, but silent
+        log, _ = tuner.communicate(timeout=120)
+    finally:
+        for pid in nodes:
+            with contextlib.suppress(ProcessLookupError):  # the tuner may have killed it
+                os.kill(pid, signal.SIGCONT)
+        tuner.kill()
+    study = _study(out)
+    hung = study.trials[1]
+    assert hung.state == optuna.trial.TrialState.FAIL
+    reason = hung.user_attrs['fail_reason']
+    assert 'stopped publishing odometry' in reason or 'did not answer' in reason
+    # three silent scans of 1 s, plus the parameter call grace (10 s) at most
+    assert hung.duration.total_seconds() < 3 * 1.0 + 10.0 + 5.0
     assert tuner.returncode == 0, log[-2000:]

@@ -1,0 +1,112 @@
+"""The study loop without ROS: a stand-in evaluator with a known optimum drives Tuner.
+
+Pruning stops a trial's replay early, Wilcoxon gets a shuffled order per trial, robust
+aggregates, multi-objective Pareto fronts and the scan-rate constraint.
+"""
+
+from types import SimpleNamespace
+
+import numpy as np
+import optuna
+import pytest
+
+from lidartune_ros.config import parse_config
+from lidartune_ros.errors import ConfigError
+from lidartune_ros.metrics import MetricResult
+from lidartune_ros.objective import SequenceScore, aggregate
+from lidartune_ros.study import Data, Tuner
+from lidartune_ros.target import ParamInfo
+from lidartune_ros.trajectory import Trajectory
+
+
+class FakeEvaluator:
+    """Scores ``(x - 2)^2 + run offset``; processing time grows with x."""
+
+    def __init__(self) -> None:
+        self.target = SimpleNamespace(
+            name='/fake', describe=lambda: {'x': ParamInfo('x', 'double', 1.0, low=0, high=4)})
+        self.calls: list[tuple[float, str]] = []
+
+    def score(self, seq, values) -> SequenceScore:
+        self.calls.append((values['x'], seq.name))
+        value = (values['x'] - 2.0) ** 2 + seq.offset
+        traj = Trajectory(np.arange(2), np.tile(np.eye(4), (2, 1, 1)))
+        return SequenceScore(seq.name, value, MetricResult('rpe', value, 'm', 2, 0), traj, 0,
+                             0.01 * values['x'], 0.0)
+
+
+def _tuner(tmp_path, n_runs: int = 6, **study_or_objective) -> tuple[Tuner, FakeEvaluator]:
+    study = {'name': 'fake', 'n_trials': 12, 'sampler': {'type': 'random', 'seed': 3}}
+    objective = {'metric': 'rpe'}
+    for key, value in study_or_objective.items():
+        (study if key in ('pruner', 'n_trials') else objective)[key] = value
+    cfg = parse_config({'study': study, 'objective': objective, 'data': {'train': ['x']},
+                        'parameters': {'x': {'type': 'float', 'low': 0.0, 'high': 4.0}}})
+    runs = [SimpleNamespace(name=f'run{i}', offset=0.1 * i, gt=None) for i in range(n_runs)]
+    evaluator = FakeEvaluator()
+    tuner = Tuner(cfg, evaluator, Data(runs, runs[:1], []), tmp_path,
+                  f'sqlite:///{tmp_path / "s.db"}', 'fake')
+    return tuner, evaluator
+
+
+def test_baseline_first_then_exactly_n_trials(tmp_path):
+    tuner, evaluator = _tuner(tmp_path)
+    tuner.run(12)
+    trials = tuner.study.trials
+    assert len(trials) == 12 and trials[0].params == {'x': 1.0}
+    assert trials[0].value == pytest.approx(1.0 + np.mean([0.1 * i for i in range(6)]))
+    tuner.run(12)  # resuming a full study runs nothing more
+    assert len(tuner.study.trials) == 12 and len(evaluator.calls) == 12 * 6
+
+
+def test_median_pruner_stops_replay_of_bad_trials(tmp_path):
+    tuner, evaluator = _tuner(tmp_path, pruner='median', n_trials=20)
+    tuner.run(20)
+    pruned = tuner.study.get_trials(states=(optuna.trial.TrialState.PRUNED,))
+    assert pruned, 'no trial was pruned'
+    for trial in pruned:
+        runs = [name for x, name in evaluator.calls if x == trial.params['x']]
+        assert len(runs) < 6  # the remaining runs were never replayed
+        assert abs(trial.params['x'] - 2.0) > 0.3
+
+
+def test_wilcoxon_sees_runs_in_a_shuffled_order_per_trial(tmp_path):
+    tuner, evaluator = _tuner(tmp_path, pruner='wilcoxon', n_trials=6)
+    tuner.run(6)
+    orders = {}
+    for x, name in evaluator.calls:
+        orders.setdefault(x, []).append(name)
+    full = [tuple(o) for o in orders.values() if len(o) == 6]
+    assert len(set(full)) > 1
+
+
+def test_aggregates():
+    values = [1.0, 2.0, 3.0, 6.0]
+    assert aggregate(values, 'mean') == 3.0 and aggregate(values, 'max') == 6.0
+    assert aggregate(values, 'mean+2*std') == pytest.approx(3.0 + 2 * np.std(values))
+    assert aggregate(values, 'mean+k*std', k=0.5) == pytest.approx(3.0 + 0.5 * np.std(values))
+    with pytest.raises(ConfigError, match='objective.aggregate'):
+        parse_config({'data': {'train': ['x']}, 'objective': {'aggregate': 'median'}})
+
+
+def test_multi_objective_gives_a_pareto_front_and_cannot_be_pruned(tmp_path):
+    tuner, _ = _tuner(tmp_path, multi_objective=True, n_trials=10)
+    tuner.run(10)
+    front = tuner.study.best_trials
+    assert len(tuner.study.directions) == 2 and front
+    errors = [t.values[0] for t in front]
+    times = [t.values[1] for t in front]
+    assert np.all(np.diff(errors) * np.diff(times) <= 0) or len(front) == 1
+    text = tuner.finish()
+    assert 'Pareto front' in text
+    with pytest.raises(ConfigError, match='cannot prune multi-objective'):
+        parse_config({'data': {'train': ['x']}, 'study': {'pruner': 'median'},
+                      'objective': {'multi_objective': True}})
+
+
+def test_scan_rate_constraint_marks_slow_trials_infeasible(tmp_path):
+    tuner, _ = _tuner(tmp_path, min_scans_per_s=40.0, n_trials=8)  # <= 25 ms/scan: x <= 2.5
+    tuner.run(8)
+    for trial in tuner.study.trials:
+        violation = trial.user_attrs['scan_rate_violation']
+        assert (violation <= 0) == (trial.params['x'] <= 2.5)
