@@ -284,7 +284,8 @@ def tuner_main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format='%(message)s')
     argv = list(sys.argv if argv is None else argv)
     if '--help' in argv or '-h' in argv:
-        print(tuner_main.__doc__ + '\n\nROS parameters: config, n_trials, storage, study, out.')
+        print(tuner_main.__doc__ + '\n\nROS parameters: config, n_trials, storage, study, out, '
+              'workers. See the README (Config).')
         return 0
     from lidartune_ros.tuner_node import tune
     try:
