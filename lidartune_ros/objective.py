@@ -1,7 +1,7 @@
 """Run one parameter set on the target over sequences and score it (the trial body)."""
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -88,21 +88,19 @@ class Evaluator:
                 self.target.set(values)
                 self.target.reset()
 
-    def replay(self, seq: Sequence, stop: Callable[[], bool]) -> ReplayResult:
+    def replay(self, seq: Sequence) -> ReplayResult:
         if seq.name not in self._messages:
             self._messages[seq.name] = cloud_messages(seq)
         if self.cfg.replay.mode == 'rate':
             return self.player.play_rate(seq, self._messages[seq.name], self.cfg.replay.rate,
-                                         alive=self.target.alive, stop=stop)
-        return self.player.play(seq, self._messages[seq.name], alive=self.target.alive,
-                                stop=stop)
+                                         alive=self.target.alive)
+        return self.player.play(seq, self._messages[seq.name], alive=self.target.alive)
 
-    def score(self, seq: Sequence, values: Mapping[str, Any],
-              stop: Callable[[], bool] = lambda: False) -> SequenceScore:
+    def score(self, seq: Sequence, values: Mapping[str, Any]) -> SequenceScore:
         """Fresh node state with ``values``, replay ``seq``, score it."""
         start = time.monotonic()
         self.prepare(values)
-        played = self.replay(seq, stop)
+        played = self.replay(seq)
         if played.n_missing > self.cfg.replay.max_missing_fraction * len(seq):
             raise ReplayError(f'{seq.name}: {played.n_missing} of {len(seq)} scans got no '
                               f'odometry (replay.max_missing_fraction = '

@@ -60,8 +60,7 @@ class LockstepPlayer:
                               f'{self.sub.topic_name} within {timeout_s:g} s')
 
     def play_rate(self, seq: Sequence, messages: list[PointCloud2], rate: float = 1.0,
-                  alive: Callable[[], bool] = lambda: True,
-                  stop: Callable[[], bool] = lambda: False) -> ReplayResult:
+                  alive: Callable[[], bool] = lambda: True) -> ReplayResult:
         """Publish at the recorded pace x ``rate`` (for nodes that need real timing)."""
         self._received.clear()
         self.wait_connected(self.scan_timeout_s)
@@ -69,9 +68,7 @@ class LockstepPlayer:
         start, first = time.perf_counter(), int(seq.stamps_ns[0])
         for stamp, msg in zip(seq.stamps_ns, messages):
             due = start + (int(stamp) - first) * 1e-9 / rate
-            self._spin_until(lambda d=due: time.perf_counter() >= d or stop(), 3600.0)
-            if stop():
-                raise ReplayError('interrupted')
+            self._spin_until(lambda d=due: time.perf_counter() >= d, 3600.0)
             if not alive():
                 raise ReplayError('node died')
             self.pub.publish(msg)
@@ -83,16 +80,13 @@ class LockstepPlayer:
         return self._result(seq, len(sent) - len(self._received.keys() & sent.keys()), [])
 
     def play(self, seq: Sequence, messages: list[PointCloud2] | None = None,
-             alive: Callable[[], bool] = lambda: True,
-             stop: Callable[[], bool] = lambda: False) -> ReplayResult:
+             alive: Callable[[], bool] = lambda: True) -> ReplayResult:
         """Replay ``seq`` (or its prebuilt ``messages``); raise ReplayError if the node fails."""
         messages = messages or cloud_messages(seq)
         self._received.clear()
         self.wait_connected(self.scan_timeout_s)
         times, timeouts, missing = [], 0, 0
         for stamp, msg in zip(seq.stamps_ns, messages):
-            if stop():
-                raise ReplayError('interrupted')
             stamp = int(stamp)
             start = time.perf_counter()
             self.pub.publish(msg)

@@ -47,20 +47,23 @@ def write_trials_csv(path: Path, study: optuna.Study) -> None:
     os.replace(tmp, path)
 
 
+def _change(base: float, best: float) -> str:
+    return f'{100.0 * (best - base) / base:+.1f} %' if base else 'n/a'
+
+
 def summary_table(rows: Sequence[tuple[str, str, float, float]], unit: str) -> str:
     """Markdown table in the layout of the paper's Table I/II."""
     lines = [f'| sequence | split | baseline [{unit}] | tuned [{unit}] | change |',
              '|---|---|---:|---:|---:|']
     for name, split, base, best in rows:
-        change = f'{100.0 * (best - base) / base:+.1f} %' if base else 'n/a'
-        lines.append(f'| {name} | {split} | {base:.4f} | {best:.4f} | {change} |')
+        lines.append(f'| {name} | {split} | {base:.4f} | {best:.4f} | {_change(base, best)} |')
     for split in ('train', 'test'):
         sel = [(b, t) for _, s, b, t in rows if s == split]
         if sel:
             base = sum(b for b, _ in sel) / len(sel)
             best = sum(t for _, t in sel) / len(sel)
-            change = f'{100.0 * (best - base) / base:+.1f} %' if base else 'n/a'
-            lines.append(f'| **mean** | {split} | {base:.4f} | {best:.4f} | {change} |')
+            lines.append(f'| **mean** | {split} | {base:.4f} | {best:.4f} | '
+                         f'{_change(base, best)} |')
     return '\n'.join(lines) + '\n'
 
 

@@ -52,7 +52,9 @@ def find_executable(name: str) -> str | None:
 
 def params_file(node_name: str, values: Mapping[str, Any], directory: Path) -> Path:
     """Write ``values`` as a ROS params file for ``node_name``."""
-    path = Path(tempfile.mkstemp(prefix='params_', suffix='.yaml', dir=directory)[1])
+    fd, name = tempfile.mkstemp(prefix='params_', suffix='.yaml', dir=directory)
+    os.close(fd)
+    path = Path(name)
     path.write_text(yaml.safe_dump({node_name.lstrip('/'): {'ros__parameters': dict(values)}}))
     return path
 
