@@ -1,5 +1,9 @@
 """Node overhead (issue 6) and tuner overhead (P1): lockstep replay through ROS vs in-process.
 
+With ``replay.window`` 2 the next scan is already queued when the node finishes one, so the
+interval between odometry messages is the node's processing time per scan; with 1 it is the
+full round trip (transport both ways included).
+
 Same HDL-64-like scans, same parameters (one ICP thread), measured side by side in one run:
     python benchmarks/node_overhead.py [--frames 40]
 """
@@ -56,26 +60,29 @@ def main() -> None:
     target.start()
     player = LockstepPlayer(node, '/points', '/kiss/odometry', 10.0)
     messages = cloud_messages(seq)
-    ratios, node_ratios = [], []
+    ratios, node_ratios = {1: [], 2: []}, {1: [], 2: []}
     try:
         for _ in range(args.rounds):  # alternate, so both see the same machine load
             direct = in_process(seq)
-            target.reset()
-            start = time.perf_counter()
-            played = player.play(seq, messages, alive=target.alive)
-            wall = time.perf_counter() - start
-            ratios.append(wall / sum(direct))
-            node_ratios.append(np.median(played.scan_times_s) / np.median(direct))
+            for window in (1, 2):
+                start = time.perf_counter()
+                target.reset()
+                played = player.play(seq, messages, alive=target.alive, window=window)
+                ratios[window].append((time.perf_counter() - start) / sum(direct))
+                node_ratios[window].append(np.median(played.scan_times_s) / np.median(direct))
     finally:
         target.stop()
         node.destroy_node()
         rclpy.try_shutdown()
     print(f'{args.frames} HDL-64 scans (~{np.mean([len(c) for c in seq.clouds]) / 1e3:.0f} k '
           f'points each), {args.rounds} rounds')
-    print(f'per scan, publish -> odometry vs in-process register_frame (median ratio): '
-          f'{np.median(node_ratios):.3f}  (goal <= 1.10)')
-    print(f'P1 replay wall time per sequence / in-process time (median ratio): '
-          f'{np.median(ratios):.3f}  (goal <= 1.05)')
+    print(f'per scan, publish -> odometry latency (window 1) / in-process register_frame '
+          f'(median ratio): {np.median(node_ratios[1]):.3f}')
+    print(f'per scan, node processing time (odometry interval, window 2) / in-process '
+          f'(median ratio): {np.median(node_ratios[2]):.3f}  (goal <= 1.10)')
+    for window, values in ratios.items():
+        print(f'P1 reset + replay wall time per sequence / in-process time, replay.window '
+              f'{window} (median ratio): {np.median(values):.3f}  (goal <= 1.05)')
 
 
 if __name__ == '__main__':

@@ -88,6 +88,7 @@ class ReplayConfig:
     mode: str = 'lockstep'          # lockstep | rate (wall-clock pacing x rate)
     rate: float = 1.0
     scan_timeout_s: float = 5.0
+    window: int = 2                 # scans in flight in lockstep; 1 = strictly one at a time
     max_missing_fraction: float = 0.1
     max_step_m: float = 20.0        # a larger jump between scans is divergence
 
@@ -212,6 +213,8 @@ def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
         raise ConfigError(f'study.n_trials: must be >= 1, got {cfg.study.n_trials}')
     if cfg.study.workers < 1:
         raise ConfigError(f'study.workers: must be >= 1, got {cfg.study.workers}')
+    if cfg.replay.window < 1:
+        raise ConfigError(f'replay.window: must be >= 1, got {cfg.replay.window}')
     if cfg.target.mode == 'respawn' and not cfg.target.command:
         raise ConfigError('target.command: respawn mode needs the command that starts the node')
     if not cfg.data.train:

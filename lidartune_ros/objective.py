@@ -94,7 +94,8 @@ class Evaluator:
         if self.cfg.replay.mode == 'rate':
             return self.player.play_rate(seq, self._messages[seq.name], self.cfg.replay.rate,
                                          alive=self.target.alive)
-        return self.player.play(seq, self._messages[seq.name], alive=self.target.alive)
+        return self.player.play(seq, self._messages[seq.name], alive=self.target.alive,
+                                window=self.cfg.replay.window)
 
     def score(self, seq: Sequence, values: Mapping[str, Any]) -> SequenceScore:
         """Fresh node state with ``values``, replay ``seq``, score it."""

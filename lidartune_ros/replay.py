@@ -80,25 +80,33 @@ class LockstepPlayer:
         return self._result(seq, len(sent) - len(self._received.keys() & sent.keys()), [])
 
     def play(self, seq: Sequence, messages: list[PointCloud2] | None = None,
-             alive: Callable[[], bool] = lambda: True) -> ReplayResult:
-        """Replay ``seq`` (or its prebuilt ``messages``); raise ReplayError if the node fails."""
+             alive: Callable[[], bool] = lambda: True, window: int = 1) -> ReplayResult:
+        """Replay ``seq`` (or its prebuilt ``messages``); raise ReplayError if the node fails.
+
+        At most ``window`` scans are in flight: with 2 the next scan travels while the node
+        works on the current one (no drop with a reliable QoS of depth >= 2); 1 is strict.
+        The time per scan is the interval between consecutive odometry messages.
+        """
         messages = messages or cloud_messages(seq)
+        stamps = [int(s) for s in seq.stamps_ns]
         self._received.clear()
         self.wait_connected(self.scan_timeout_s)
-        times, timeouts, missing = [], 0, 0
-        for stamp, msg in zip(seq.stamps_ns, messages):
-            stamp = int(stamp)
-            start = time.perf_counter()
-            self.pub.publish(msg)
+        times, timeouts, missing, sent = [], 0, 0, 0
+        last = time.perf_counter()
+        for k, stamp in enumerate(stamps):
+            while sent < min(k + window, len(stamps)):
+                self.pub.publish(messages[sent])
+                sent += 1
             got = self._spin_until(lambda s=stamp: s in self._received or not alive(),
                                    self.scan_timeout_s)
             if not alive():
                 raise ReplayError('node died')
+            now = time.perf_counter()
             if got:
-                times.append(time.perf_counter() - start)
-                timeouts = 0
+                times.append(now - last)
+                last, timeouts = now, 0
                 continue
-            missing, timeouts = missing + 1, timeouts + 1
+            last, missing, timeouts = now, missing + 1, timeouts + 1
             if timeouts >= MAX_CONSECUTIVE_TIMEOUTS:
                 raise ReplayError(f'node stopped publishing odometry: no answer to '
                                   f'{timeouts} scans in a row ({self.scan_timeout_s:g} s each)')

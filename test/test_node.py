@@ -70,6 +70,18 @@ def test_one_odometry_per_cloud_with_the_same_stamps(target, player, small_seq):
     assert end_error < 0.05 * np.linalg.norm(gt.positions[-1])
 
 
+def test_pipelined_replay_gives_the_same_trajectory(target, player, small_seq):
+    runs = {}
+    for window in (1, 2, 4):
+        target.reset()
+        runs[window] = player.play(small_seq, alive=target.alive, window=window)
+        assert runs[window].n_missing == 0
+        assert len(runs[window].scan_times_s) == len(small_seq)
+    for window in (2, 4):  # same clouds, same order: the node computes the same poses
+        np.testing.assert_allclose(runs[window].trajectory.poses, runs[1].trajectory.poses,
+                                   atol=1e-9)
+
+
 def test_set_and_reset_changes_behaviour(target, player, small_seq):
     short = replace(small_seq, stamps_ns=small_seq.stamps_ns[:12], clouds=small_seq.clouds[:12],
                     gt=None)

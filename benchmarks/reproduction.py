@@ -1,0 +1,143 @@
+"""Issue 11: the paper's Table I/II on simulated sequences along the real KITTI trajectories.
+
+Sequences: a VLP-16 driven along KITTI 00-10 (``../shared/data/kitti_trajectories``), frames
+``--start`` .. + ``--frames``; 01 through the highway scene, the others urban. Train 00-05,
+test 06-10. Configurations: baseline (the node's defaults, trial 0 of every study), tuned,
+tuned with the paper's augmentation (4 copies); one study per configuration and seed, each run
+by the real tuner (``lidartune tune``) against the bundled node.
+
+    python benchmarks/reproduction.py [--out repro_out] [--seeds 0 1 2] [--trials 20]
+
+Finished runs are kept in OUT and skipped when the script runs again.
+"""
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+KITTI = Path(__file__).resolve().parents[2] / 'shared' / 'data' / 'kitti_trajectories'
+TRAIN = [f'{i:02d}' for i in range(6)]
+TEST = [f'{i:02d}' for i in range(6, 11)]
+SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.2, 'high': 2.0},
+         'adaptive_threshold.initial_threshold': {'type': 'float', 'low': 0.5, 'high': 4.0,
+                                                  'log': True},
+         'mapping.max_points_per_voxel': {'type': 'int', 'low': 5, 'high': 40},
+         'data.deskew': {'type': 'bool'}}
+LENGTHS = [10, 20, 30, 40]
+
+
+def lidartune(*args: str) -> None:
+    subprocess.run([str(Path(sys.executable).parent / 'lidartune'), *args], check=True,
+                   stdout=subprocess.DEVNULL)
+
+
+def make_bags(out: Path, start: int, frames: int) -> dict[str, Path]:
+    bags = {}
+    for seq in TRAIN + TEST:
+        bag = out / 'bags' / f'kitti{seq}'
+        if not bag.exists():
+            lidartune('simulate', str(bag), '--sensor', 'vlp16',
+                      '--scene', 'highway' if seq == '01' else 'urban', '--frames', str(frames),
+                      '--trajectory', str(KITTI / f'{seq}.txt'), '--start', str(start),
+                      '--seed', str(int(seq)))
+        bags[seq] = bag
+    return bags
+
+
+def study_config(bags: dict[str, Path], seed: int, copies: int, n_trials: int) -> dict:
+    return {'study': {'name': f'repro_c{copies}_s{seed}', 'n_trials': n_trials,
+                      'sampler': {'type': 'tpe', 'seed': seed, 'n_startup_trials': 8}},
+            'target': {'node': '/kiss_icp_node', 'mode': 'live',
+                       'command': ['lidartune', 'kiss-icp-node', '--ros-args', '-r',
+                                   'pointcloud_topic:=/points', '-p',
+                                   'registration.max_num_threads:=1']},
+            'parameters': SPACE, 'fixed': {'data.max_range': 100.0},
+            'data': {'train': [str(bags[s]) for s in TRAIN],
+                     'test': [str(bags[s]) for s in TEST]},
+            'augmentation': {'copies': copies, 'seed': seed},
+            'objective': {'metric': 'kitti', 'lengths': LENGTHS, 'aggregate': 'mean'}}
+
+
+def run_study(out: Path, cfg: dict, workers: int) -> dict:
+    run = out / cfg['study']['name']
+    if not (run / 'summary.json').exists():
+        run.mkdir(parents=True, exist_ok=True)
+        (run / 'config.yaml').write_text(yaml.safe_dump(cfg))
+        start = time.monotonic()
+        lidartune('tune', str(run / 'config.yaml'), '--out', str(run),
+                  '--workers', str(workers))
+        (run / 'wall_s.txt').write_text(f'{time.monotonic() - start:.0f}\n')
+    summary = json.loads((run / 'summary.json').read_text())
+    summary['wall_s'] = float((run / 'wall_s.txt').read_text())
+    return summary
+
+
+def mean(values: list[float]) -> float:
+    return sum(values) / len(values)
+
+
+def change(base: float, value: float) -> float:
+    return 100.0 * (value - base) / base
+
+
+def tables(results: dict[str, list[dict]]) -> str:
+    """Per-sequence Table I/II layout (mean over seeds), then the split means and the gap."""
+    first = next(iter(results.values()))[0]
+    names = [(name, split) for name, split, _, _ in first['rows']]
+    baseline = {name: base for name, _, base, _ in first['rows']}
+    lines = ['| sequence | split | baseline [%] | '
+             + ' | '.join(f'{label} [%]' for label in results) + ' |',
+             '|---|---|---:|' + '---:|' * len(results)]
+    per_config = {label: {name: mean([next(r[3] for r in s['rows'] if r[0] == name)
+                                      for s in runs]) for name, _ in names}
+                  for label, runs in results.items()}
+    for name, split in names:
+        lines.append(f'| {name} | {split} | {baseline[name]:.2f} | '
+                     + ' | '.join(f'{per_config[label][name]:.2f}' for label in results) + ' |')
+    lines += ['', '| configuration | train mean [%] | test mean [%] | train change | '
+                  'test change | gap (test - train change) | wall per study |',
+              '|---|---:|---:|---:|---:|---:|---:|']
+    base_train = mean([baseline[n] for n, s in names if s == 'train'])
+    base_test = mean([baseline[n] for n, s in names if s == 'test'])
+    lines.append(f'| baseline | {base_train:.2f} | {base_test:.2f} | | | | |')
+    for label, runs in results.items():
+        train = mean([per_config[label][n] for n, s in names if s == 'train'])
+        test = mean([per_config[label][n] for n, s in names if s == 'test'])
+        seed_test = ', '.join(f'{change(base_test, mean([r[3] for r in s["rows"] if r[1] == "test"])):+.0f} %'
+                              for s in runs)
+        wall = sorted(s['wall_s'] for s in runs)[len(runs) // 2]
+        lines.append(f'| {label} | {train:.2f} | {test:.2f} | '
+                     f'{change(base_train, train):+.1f} % | {change(base_test, test):+.1f} % '
+                     f'(seeds: {seed_test}) | '
+                     f'{change(base_test, test) - change(base_train, train):+.1f} pp | '
+                     f'{wall / 60:.0f} min |')
+    return '\n'.join(lines) + '\n'
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument('--out', type=Path, default=Path('repro_out'))
+    parser.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2])
+    parser.add_argument('--trials', type=int, default=20)
+    parser.add_argument('--start', type=int, default=100)
+    parser.add_argument('--frames', type=int, default=60)
+    parser.add_argument('--workers', type=int, default=2)
+    args = parser.parse_args()
+    if not KITTI.is_dir():
+        sys.exit(f'{KITTI}: KITTI trajectories not found')
+    bags = make_bags(args.out, args.start, args.frames)
+    results = {label: [run_study(args.out, study_config(bags, seed, copies, args.trials),
+                                 args.workers) for seed in args.seeds]
+               for label, copies in (('tuned', 0), ('tuned + aug', 4))}
+    print(f'VLP-16, KITTI trajectories frames {args.start}..{args.start + args.frames}, '
+          f'{args.trials} trials, seeds {args.seeds}, segments {LENGTHS} m\n')
+    print(tables(results))
+
+
+if __name__ == '__main__':
+    main()
