@@ -108,8 +108,9 @@ def tables(results: dict[str, list[dict]]) -> str:
     for label, runs in results.items():
         train = mean([per_config[label][n] for n, s in names if s == 'train'])
         test = mean([per_config[label][n] for n, s in names if s == 'test'])
-        seed_test = ', '.join(f'{change(base_test, mean([r[3] for r in s["rows"] if r[1] == "test"])):+.0f} %'
-                              for s in runs)
+        seed_test = ', '.join(
+            f'{change(base_test, mean([r[3] for r in s["rows"] if r[1] == "test"])):+.0f} %'
+            for s in runs)
         wall = sorted(s['wall_s'] for s in runs)[len(runs) // 2]
         lines.append(f'| {label} | {train:.2f} | {test:.2f} | '
                      f'{change(base_train, train):+.1f} % | {change(base_test, test):+.1f} % '

@@ -58,8 +58,9 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
         s_in = np.concatenate([s[0] for s in spans], axis=1)
         s_out = np.concatenate([s[1] for s in spans], axis=1)
         order = np.concatenate([np.flatnonzero(circle), np.flatnonzero(box)])
-        s_in = np.where((s_out > 0) & (s_in < max_range), s_in, _INF)
-        k = min(k_nearest, s_in.shape[1])
+        ahead = (s_out > 0) & (s_in < max_range)
+        s_in = np.where(ahead, s_in, _INF)
+        k = int(min(k_nearest, max(1, ahead.sum(axis=1).max())))  # prisms a column can meet
         near = np.argpartition(s_in, k - 1, axis=1)[:, :k] if s_in.shape[1] > k else \
             np.broadcast_to(np.arange(k), (n_cols, k))
         f32 = np.float32  # per ray and prism: float32 (um at 100 m) halves the memory traffic
@@ -91,48 +92,74 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
     return np.where(on_ground, ground, best), np.where(on_ground, world.ground_intensity, value)
 
 
+def _pick(mask: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a`` where ``mask`` is 1, ``b`` where 0, for finite values; faster than np.where,
+    which branches per element on masks as irregular as these."""
+    return b + mask * (a - b)
+
+
 def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
-            samples: int = 4, refinements: int = 6) -> np.ndarray:
+            samples: int = 4, bisections: int = 6, illinois: int = 3) -> np.ndarray:
     """Horizontal distance to the terrain along each ray (C, B), inf when missed.
 
-    The terrain stays within +-A of its plane, which brackets the first crossing; it is found
-    by sampling the bracket, then refined by bisection.
+    The terrain stays within +-A of its plane, which brackets the first crossing; the bracket
+    is sampled, narrowed by bisection, then closed by Illinois (regula falsi) steps. Along a
+    column every beam sees the same terrain profile, whose wave phases are linear in the
+    horizontal distance: they are set up once per column, not per ray and step.
     """
     terrain = world.terrain
-    # float32 is plenty for the ground (mm at km) and twice as fast in the sines below
-    ox, oy, oz, ux, uy = (v[:, None].astype(np.float32) for v in (ox, oy, oz, ux, uy))
-    tau = tan_el[None, :].astype(np.float32)
+    f32 = np.float32  # plenty for the ground (mm at km) and twice as fast in the sines below
+    ox, oy, oz, ux, uy = (v[:, None].astype(f32) for v in (ox, oy, oz, ux, uy))
+    tau = tan_el[None, :].astype(f32)
     descent = terrain.slope_x * ux + terrain.slope_y * uy - tau  # ray's drop toward the plane
     above = oz - terrain.slope_x * ox - terrain.slope_y * oy      # sensor height over the plane
     bound = float(np.abs(terrain.waves[:, 0]).sum()) if len(terrain.waves) else 0.0
     down = descent > 1e-6
     with np.errstate(divide='ignore', invalid='ignore'):
-        near = np.where(down, np.maximum((above - bound) / descent, 0.0), np.nan)
-        far = np.where(down, np.minimum((above + bound) / descent, 2.0 * max_range), np.nan)
+        near = np.where(down, np.maximum((above - bound) / descent, 0.0), 0.0)
+        far = np.where(down, np.minimum((above + bound) / descent, 2.0 * max_range), 0.0)
     if not bound:
-        return np.where(down & (far > 0), far, _INF)
+        return np.where(down & (far > 0), far.astype(np.float64), _INF)
+    waves = terrain.waves.astype(f32)
+    phase0 = ox * waves[:, 1] + oy * waves[:, 2] + waves[:, 3]  # (C, W)
+    omega = ux * waves[:, 1] + uy * waves[:, 2]                   # (C, W)
 
-    def clearance(dist):  # ray height over the terrain
-        return oz[..., None] + dist * tau[..., None] - terrain.height(
-            ox[..., None] + dist * ux[..., None], oy[..., None] + dist * uy[..., None])
+    def clearance(dist):  # (C, B): ray height over the terrain
+        c = above - dist * descent
+        for w, amplitude in enumerate(waves[:, 0]):
+            c -= amplitude * np.sin(phase0[:, w, None] + dist * omega[:, w, None])
+        return c
 
-    fractions = np.linspace(0, 1, samples + 1, dtype=np.float32)
-    steps = near[..., None] + (far - near)[..., None] * fractions
-    below = clearance(steps) <= 0
-    found = below.any(axis=2) & down & (far > near)
-    k = np.clip(np.argmax(below, axis=2), 1, samples)
-    lo = np.take_along_axis(steps, (k - 1)[..., None], 2)[..., 0]
-    hi = np.take_along_axis(steps, k[..., None], 2)[..., 0]
-    for _ in range(refinements):
+    lo = hi = near
+    c_lo = c_hi = clearance(near)
+    found = np.zeros(near.shape, f32)  # 1.0 once the bracket [lo, hi] holds the crossing
+    for i in range(1, samples + 1):  # the first sample at or below the terrain ends the bracket
+        dist = near + (far - near) * (i / samples)
+        c = clearance(dist)
+        crossed = (1.0 - found) * (c <= 0)
+        lo, c_lo = _pick(crossed, hi, lo), _pick(crossed, c_hi, c_lo)
+        hi, c_hi = _pick(found, hi, dist), _pick(found, c_hi, c)
+        found += crossed
+    for _ in range(bisections):
         mid = 0.5 * (lo + hi)
-        under = clearance(mid[..., None])[..., 0] <= 0
-        lo, hi = np.where(under, lo, mid), np.where(under, mid, hi)
-    c_lo, c_hi = (clearance(v[..., None])[..., 0] for v in (lo, hi))
-    for _ in range(2):  # regula falsi steps on the bracket
-        with np.errstate(divide='ignore', invalid='ignore'):
-            root = np.where(c_lo > c_hi, lo + (hi - lo) * c_lo / (c_lo - c_hi), hi)
-        c_root = clearance(root[..., None])[..., 0]
-        under = c_root <= 0
-        lo, c_lo = np.where(under, lo, root), np.where(under, c_lo, c_root)
-        hi, c_hi = np.where(under, root, hi), np.where(under, c_root, c_hi)
-    return np.where(found, root.astype(np.float64), _INF)
+        c = clearance(mid)
+        under = (c <= 0).astype(f32)
+        lo, c_lo = _pick(under, lo, mid), _pick(under, c_lo, c)
+        hi, c_hi = _pick(under, mid, hi), _pick(under, c, c_hi)
+
+    def secant():  # inside a bracket c_lo > 0 >= c_hi
+        return lo + (hi - lo) * c_lo / (c_lo - c_hi)
+
+    kept_lo = kept_hi = np.zeros(near.shape, f32)  # Illinois: halve the value at an end
+    with np.errstate(divide='ignore', invalid='ignore'):  # that stays twice in a row
+        for _ in range(illinois):
+            root = secant()
+            c = clearance(root)
+            under = (c <= 0).astype(f32)
+            c_lo = c_lo * (1.0 - 0.5 * under * kept_lo)
+            c_hi = c_hi * (1.0 - 0.5 * (1.0 - under) * kept_hi)
+            kept_lo, kept_hi = under, 1.0 - under
+            lo, c_lo = _pick(under, lo, root), _pick(under, c_lo, c)
+            hi, c_hi = _pick(under, root, hi), _pick(under, c, c_hi)
+        root = secant()
+    return np.where((found > 0) & down & (far > near), root.astype(np.float64), _INF)
