@@ -134,8 +134,10 @@ class Target:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if self.process is not None and not self.process.alive():
-                raise NodeError(f'{self.name} exited with code {self.process.proc.returncode} '
-                                f'during start-up (see {self.work_dir / "node.log"})')
+                code = self.process.proc.returncode
+                how = f'died (signal {-code})' if code < 0 else f'exited with code {code}'
+                raise NodeError(f'{self.name} {how} during start-up '
+                                f'(see {self.work_dir / "node.log"})')
             if self.params.wait_for_services(timeout_sec=0.2) and self._answers():
                 return
         raise NodeError(f'{self.name} not reachable within {timeout_s:g} s '

@@ -8,7 +8,9 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import optuna
+import pytest
 import yaml
 
 from lidartune_ros.rosenv import ros_environment
@@ -79,26 +81,36 @@ def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag):
     assert 'Traceback' not in log
 
 
-def test_node_killed_mid_trial_fails_that_trial_and_the_study_goes_on(tmp_path, small_bag):
-    out = tmp_path / 'out'
-    tuner = _start_tuner(_config(tmp_path, small_bag, 5), out)
+def test_node_killed_mid_trial_ten_times_fails_those_trials_and_the_study_goes_on(
+        tmp_path, small_bag):
+    out, kills = tmp_path / 'out', 10
+    tuner = _start_tuner(_config(tmp_path, small_bag, kills + 2), out)
+    killed: list[int] = []
     try:
-        _wait_mid_trial(out, 1)
-        time.sleep(0.5)  # inside the replay
-        nodes = _children(tuner.pid)
-        assert nodes, 'the tuner started no node'
-        for pid in nodes:
-            os.kill(pid, signal.SIGKILL)
+        for _ in range(kills):
+            def next_trial_with_a_node() -> bool:
+                study = _study(out)
+                running = [] if study is None else study.get_trials(
+                    states=(optuna.trial.TrialState.RUNNING,))
+                return bool(running) and running[0].number not in killed \
+                    and bool(_children(tuner.pid))
+            assert wait_for(next_trial_with_a_node, 120, 0.05), 'no trial with a node to kill'
+            killed.append(_study(out).get_trials(
+                states=(optuna.trial.TrialState.RUNNING,))[0].number)
+            time.sleep(0.3)  # into the trial: set-up or replay
+            for pid in _children(tuner.pid):
+                os.kill(pid, signal.SIGKILL)
         log, _ = tuner.communicate(timeout=300)
     finally:
         tuner.kill()
     assert tuner.returncode == 0, log[-2000:]
     study = _study(out)
-    reasons = [t.user_attrs.get('fail_reason', '') for t in study.trials
-               if t.state == optuna.trial.TrialState.FAIL]
-    assert len(reasons) == 1 and 'node died' in reasons[0]
-    assert len(study.trials) == 5
-    assert len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) == 4
+    failed = study.get_trials(states=(optuna.trial.TrialState.FAIL,))
+    assert sorted(t.number for t in failed) == killed
+    assert all('died' in t.user_attrs['fail_reason'] for t in failed), \
+        [t.user_attrs['fail_reason'] for t in failed]
+    assert len(study.trials) == kills + 2
+    assert len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) == 2
 
 
 def test_node_that_rejects_a_value_fails_the_trial_with_its_reason(tmp_path, small_bag):
@@ -154,3 +166,62 @@ def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, small_bag):
     # three silent scans of 1 s, plus the parameter call grace (10 s) at most
     assert hung.duration.total_seconds() < 3 * 1.0 + 10.0 + 5.0
     assert tuner.returncode == 0, log[-2000:]
+
+
+def test_tuner_killed_and_started_again_retries_the_stale_trial(tmp_path, small_bag):
+    out, config = tmp_path / 'out', _config(tmp_path, small_bag, 4)
+    tuner = _start_tuner(config, out)
+    try:
+        _wait_mid_trial(out, 1)
+        nodes = _children(tuner.pid)
+        tuner.kill()  # SIGKILL: no handler runs, the trial stays RUNNING
+        tuner.wait(30)
+    finally:
+        tuner.kill()
+    assert wait_for(lambda: not any(Path(f'/proc/{pid}').exists() for pid in nodes), 10), \
+        'the node outlived its killed tuner'
+    before = _study(out)
+    done = {t.number: (t.params, t.value) for t in before.trials
+            if t.state == optuna.trial.TrialState.COMPLETE}
+    stale = before.get_trials(states=(optuna.trial.TrialState.RUNNING,))
+    assert len(done) >= 1 and len(stale) == 1
+    tuner = _start_tuner(config, out)  # the same command again
+    try:
+        log, _ = tuner.communicate(timeout=300)
+    finally:
+        tuner.kill()
+    assert tuner.returncode == 0, log[-2000:]
+    study = _study(out)
+    by_number = {t.number: t for t in study.trials}
+    assert all((by_number[n].params, by_number[n].value) == kept for n, kept in done.items())
+    assert by_number[stale[0].number].state == optuna.trial.TrialState.FAIL
+    retry = [t for t in study.trials
+             if t.system_attrs.get('failed_trial') == stale[0].number]
+    assert len(retry) == 1 and retry[0].state == optuna.trial.TrialState.COMPLETE
+    assert retry[0].params == stale[0].params
+    assert len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) == 4
+
+
+def test_diverging_odometry_fails_the_trial_with_the_reason(tmp_path, small_bag):
+    config = _config(tmp_path, small_bag, 2)
+    data = yaml.safe_load(config.read_text())
+    data['replay'] = {'max_step_m': 0.05}  # the car moves ~0.8 m a scan: every step "jumps"
+    config.write_text(yaml.safe_dump(data))
+    out = tmp_path / 'out'
+    log, _ = _start_tuner(config, out).communicate(timeout=300)
+    study = _study(out)
+    assert [t.state for t in study.trials] == [optuna.trial.TrialState.FAIL] * 2, log[-2000:]
+    assert all(t.user_attrs['fail_reason'].startswith('diverged: jump of')
+               for t in study.trials)
+
+
+def test_non_finite_pose_is_divergence():
+    from lidartune_ros.errors import ReplayError
+    from lidartune_ros.objective import check_diverged
+    from lidartune_ros.trajectory import Trajectory
+    poses = np.tile(np.eye(4), (5, 1, 1))
+    poses[:, 0, 3] = np.arange(5) * 0.5
+    check_diverged(Trajectory(np.arange(5) * 100_000_000, poses), max_step_m=1.0)
+    poses[3, 1, 3] = np.nan
+    with pytest.raises(ReplayError, match='non-finite pose'):
+        check_diverged(Trajectory(np.arange(5) * 100_000_000, poses), max_step_m=1.0)

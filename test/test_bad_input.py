@@ -1,0 +1,114 @@
+"""Bad input to ``lidartune tune``: one line naming what and where, exit 2, the study untouched."""
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import optuna
+import pytest
+import yaml
+
+from lidartune_ros.bag import write_sequence
+
+from conftest import NODE_COMMAND, cli
+
+STUDY = 'bad_input'
+
+
+def _config(tmp_path: Path, bag: Path, **sections) -> Path:
+    cfg = {'study': {'name': STUDY, 'n_trials': 2}, 'target': {'command': NODE_COMMAND},
+           'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}},
+           'data': {'train': [str(bag)]}, 'objective': {'metric': 'rpe'}}
+    for key, value in sections.items():
+        cfg[key] = {**cfg.get(key, {}), **value}
+    path = tmp_path / 'bad.yaml'
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def _existing_study(out: Path) -> str:
+    """A study with one finished trial, as a previous run leaves it."""
+    out.mkdir(parents=True)
+    url = f'sqlite:///{out / "study.db"}'
+    study = optuna.create_study(study_name=STUDY, storage=url)
+    study.add_trial(optuna.trial.create_trial(
+        params={'mapping.voxel_size': 1.0}, value=0.25,
+        distributions={'mapping.voxel_size': optuna.distributions.FloatDistribution(0.5, 2.0)}))
+    return url
+
+
+def _fails_cleanly(result, *needles: str) -> None:
+    assert result.returncode == 2, result.stderr[-2000:]
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert 'Traceback' not in result.stderr
+    for needle in needles:
+        assert needle in lines[-1], lines[-1]
+    assert lines[-1].startswith('lidartune: error:'), lines[-1]
+
+
+def _untouched(url: str) -> None:
+    trials = optuna.load_study(study_name=STUDY, storage=url).trials
+    assert [(t.state, t.value) for t in trials] == [(optuna.trial.TrialState.COMPLETE, 0.25)]
+
+
+@pytest.mark.parametrize('case', ['command_not_found', 'never_comes_up', 'exits_at_start'])
+def test_node_problems_leave_the_study_untouched(tmp_path, small_bag, case):
+    target = {'command_not_found': {'command': ['no-such-odometry-node', '--ros-args']},
+              'never_comes_up': {'command': ['sleep', '60'], 'startup_timeout_s': 2.0},
+              'exits_at_start': {'command': ['false']}}[case]
+    out = tmp_path / 'out'
+    url = _existing_study(out)
+    result = cli('tune', str(_config(tmp_path, small_bag, target=target)), '--out', str(out))
+    needles = {'command_not_found': ['target.command', 'no-such-odometry-node'],
+               'never_comes_up': ['/kiss_icp_node', 'target.startup_timeout_s'],
+               'exits_at_start': ['/kiss_icp_node', 'node.log']}[case]
+    _fails_cleanly(result, *needles)
+    _untouched(url)
+
+
+@pytest.mark.parametrize('url', ['postgresql+psycopg2://tuner:s3cret@127.0.0.1:9/nope',
+                                 'bogus://tuner:s3cret@host/db'])
+def test_wrong_storage_url_is_named_with_the_password_masked(tmp_path, small_bag, url):
+    out = tmp_path / 'out'
+    result = cli('tune', str(_config(tmp_path, small_bag)), '--out', str(out),
+                 '--storage', url, timeout=120)
+    _fails_cleanly(result, 'study.storage', 'tuner:***@')
+    assert 's3cret' not in result.stderr + result.stdout
+    assert not (out / 'trials.csv').exists()
+
+
+def test_unwritable_output_directory(tmp_path, small_bag):
+    blocker = tmp_path / 'file'
+    blocker.write_text('not a directory')
+    result = cli('tune', str(_config(tmp_path, small_bag)), '--out', str(blocker / 'out'))
+    _fails_cleanly(result, str(blocker / 'out'))
+    assert blocker.read_text() == 'not a directory'
+
+
+@pytest.mark.parametrize('bad', ['empty', 'all_nan', 'inf'])
+def test_scan_without_valid_points_names_its_index(tmp_path, small_seq, bad):
+    clouds = list(small_seq.clouds)
+    broken = clouds[7].copy()
+    if bad == 'empty':
+        broken = broken[:0]
+    else:
+        broken['x'] = np.nan if bad == 'all_nan' else np.inf
+    clouds[7] = broken
+    bag = write_sequence(tmp_path / 'broken', replace(small_seq, clouds=tuple(clouds)))
+    out = tmp_path / 'out'
+    url = _existing_study(out)
+    result = cli('tune', str(_config(tmp_path, bag, data={'ground_truth': {
+        'topic': '/ground_truth'}})), '--out', str(out))
+    _fails_cleanly(result, str(bag), 'scan 7')
+    _untouched(url)
+
+
+def test_some_nan_points_are_dropped_not_an_error(tmp_path, small_seq):
+    clouds = list(small_seq.clouds)
+    clouds[3] = clouds[3].copy()
+    clouds[3]['z'][::2] = np.nan
+    bag = write_sequence(tmp_path / 'holes', replace(small_seq, clouds=tuple(clouds)))
+    out = tmp_path / 'aug'
+    result = cli('augment', str(bag), str(out), '--copies', '1')
+    assert result.returncode == 0, result.stderr
+    assert (out / 'holes_aug0').is_dir()
