@@ -32,6 +32,7 @@ setup(
         'rosbags>=0.11,<0.12',
         'evo>=1.30',
         'kiss-icp>=1.2',
+        'genz-icp>=0.3',
         'small_gicp>=1.0',
         'ros-jazzy-rclpy',
         'ros-jazzy-common-interfaces',
@@ -46,6 +47,7 @@ setup(
             'lidartune = lidartune_ros.cli:main',
             'tuner = lidartune_ros.cli:tuner_main',
             'kiss_icp_node = lidartune_ros.nodes.kiss_icp:main',
+            'genz_icp_node = lidartune_ros.nodes.genz_icp:main',
         ],
     },
 )

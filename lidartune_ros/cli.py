@@ -161,6 +161,11 @@ def _kiss_icp_node(args: argparse.Namespace) -> int:
     return node_main(['kiss_icp_node', *args.ros_args])
 
 
+def _genz_icp_node(args: argparse.Namespace) -> int:
+    from lidartune_ros.nodes.genz_icp import main as node_main
+    return node_main(['genz_icp_node', *args.ros_args])
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='lidartune', description=(
         'Black-box hyper-parameter tuning of ROS 2 LiDAR odometry nodes.'))
@@ -249,6 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser('kiss-icp-node', help='run the bundled KISS-ICP odometry node')
     p.set_defaults(func=_kiss_icp_node)
+    p = sub.add_parser('genz-icp-node', help='run the bundled GenZ-ICP odometry node')
+    p.set_defaults(func=_genz_icp_node)
     return parser
 
 

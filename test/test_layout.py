@@ -31,7 +31,7 @@ def test_pip_install_gives_the_lidartune_command():
     assert version.returncode == 0 and version.stdout.startswith('lidartune ')
     helptext = cli('--help').stdout
     for command in ('simulate', 'import-kitti', 'augment', 'evaluate', 'tune', 'report',
-                    'kiss-icp-node'):
+                    'kiss-icp-node', 'genz-icp-node'):
         assert command in helptext
 
 
@@ -49,7 +49,7 @@ def test_ros_workspace_layout_runs_the_tuner(tmp_path):
     assert (prefix / 'share/lidartune_ros/config/fastdds_loopback.xml').is_file()
     site = next(prefix.glob('lib/python3*/site-packages'))
     env = {**os.environ, 'PYTHONPATH': str(site), 'AMENT_PREFIX_PATH': str(prefix)}
-    for exe in ('tuner', 'kiss_icp_node'):
+    for exe in ('tuner', 'kiss_icp_node', 'genz_icp_node'):
         path = prefix / 'lib' / 'lidartune_ros' / exe
         assert os.access(path, os.X_OK), path
         out = subprocess.run([str(path), '--help'], env=env, capture_output=True, text=True,

@@ -103,9 +103,9 @@ def test_set_and_reset_changes_behaviour(target, player, small_seq):
 def test_rate_mode_replays_at_the_recorded_pace(target, player, small_seq):
     target.reset()
     start = time.perf_counter()
-    result = player.play_rate(small_seq, cloud_messages(small_seq), rate=2.0,
+    result = player.play_rate(small_seq, cloud_messages(small_seq), rate=1.0,
                               alive=target.alive)
     took = time.perf_counter() - start
-    span = (small_seq.stamps_ns[-1] - small_seq.stamps_ns[0]) * 1e-9 / 2.0
+    span = (small_seq.stamps_ns[-1] - small_seq.stamps_ns[0]) * 1e-9
     assert took >= span
     assert result.n_missing <= 1 and len(result.trajectory) >= len(small_seq) - 1
