@@ -3,8 +3,11 @@
     python benchmarks/workers.py [--skip-odometry]
 
 A. A trivial objective, 8 worker processes sharing one study through ``run_shared`` (the
-   tuner's own loop: lock, ask, heartbeat, tell): wall time x workers / trials = what the
-   storage costs a trial. SQLite (file lock), Optuna's JournalFileBackend, PostgreSQL.
+   tuner's own loop: stale check, lock, count, ask, heartbeat, tell) with the random sampler,
+   so that only the storage is measured (TPE's own cost is the sampler's, printed apart):
+   wall time x workers / trials = what the storage costs each worker per trial, and wall
+   time / trials = the study's throughput limit. SQLite (file lock), JournalFileBackend,
+   PostgreSQL.
 B. ``lidartune tune`` on a small simulated bag with 1 and 2 workers (each node on one ICP
    thread): trials per hour from the trials' own start/end times.
 """
@@ -21,16 +24,20 @@ from pathlib import Path
 import optuna
 import yaml
 
-from lidartune_ros.config import StudyConfig
+from lidartune_ros.config import SamplerConfig, StudyConfig
 from lidartune_ros.storage import make_storage, open_study
 from lidartune_ros.workers import TrialGate, heartbeat, run_shared
 
 POSTGRES = 'postgresql+psycopg2://postgres@127.0.0.1:5432/test'
 
 
-def _worker(url: str, name: str, n_trials: int, ready) -> None:
+def _study_config(name: str, sampler: str) -> StudyConfig:
+    return StudyConfig(name=name, sampler=SamplerConfig(type=sampler))
+
+
+def _worker(url: str, name: str, n_trials: int, sampler: str, ready) -> None:
     optuna.logging.set_verbosity(optuna.logging.ERROR)
-    study = open_study(url, name, StudyConfig(name=name))
+    study = open_study(url, name, _study_config(name, sampler))
     ready.wait()  # imports and connections are not the storage's cost per trial
 
     def run_trial(trial: optuna.Trial) -> None:
@@ -40,12 +47,14 @@ def _worker(url: str, name: str, n_trials: int, ready) -> None:
     run_shared(study, TrialGate(url, name), n_trials, run_trial)
 
 
-def storage_overhead(url: str, workers: int = 8, n_trials: int = 320) -> float:
+def storage_overhead(url: str, workers: int = 8, n_trials: int = 320,
+                     sampler: str = 'random') -> float:
+    """Wall time of the study [s] for ``n_trials`` trivial trials."""
     name = f'bench_{uuid.uuid4().hex[:8]}'
-    open_study(url, name, StudyConfig(name=name))
+    open_study(url, name, _study_config(name, sampler))
     ctx = multiprocessing.get_context('spawn')
     ready = ctx.Barrier(workers + 1)
-    procs = [ctx.Process(target=_worker, args=(url, name, n_trials, ready))
+    procs = [ctx.Process(target=_worker, args=(url, name, n_trials, sampler, ready))
              for _ in range(workers)]
     for p in procs:
         p.start()
@@ -56,7 +65,7 @@ def storage_overhead(url: str, workers: int = 8, n_trials: int = 320) -> float:
     wall = time.perf_counter() - start
     study = optuna.load_study(study_name=name, storage=make_storage(url))
     assert len(study.trials) == n_trials, len(study.trials)
-    return wall * workers / n_trials
+    return wall
 
 
 def trials_per_hour(workers: int, bag: Path, tmp: Path) -> float:
@@ -88,14 +97,20 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp())
     urls = {'sqlite (file lock)': f'sqlite:///{tmp / "bench.db"}',
             'journal file': f'journal:///{tmp / "bench.log"}', 'postgresql': POSTGRES}
+    n_trials, workers = 320, 8
     for label, url in urls.items():
         try:
-            ms = 1e3 * storage_overhead(url)
+            wall = storage_overhead(url, workers, n_trials)
         except Exception as err:  # noqa: BLE001 - e.g. no PostgreSQL server here
             print(f'A. {label}: not measured ({type(err).__name__}: {err})')
             continue
-        print(f'A. storage overhead per trial, 8 workers, {label}: {ms:.1f} ms'
-              + ('  (goal <= 50 ms)' if label == 'postgresql' else ''))
+        print(f'A. {label}, {workers} workers, {n_trials} trials: per trial and worker '
+              f'{1e3 * wall * workers / n_trials:.1f} ms'
+              + ('  (goal <= 50 ms)' if label == 'postgresql' else '')
+              + f', study throughput {1e3 * wall / n_trials:.1f} ms per trial')
+    wall = storage_overhead(urls['postgresql'], workers, n_trials, sampler='tpe')
+    print(f'A. for comparison, the same on PostgreSQL with TPE (constant liar) sampling: '
+          f'{1e3 * wall * workers / n_trials:.1f} ms per trial and worker')
     if args.skip_odometry:
         return
     from lidartune_ros.bag import write_sequence

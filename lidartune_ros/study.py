@@ -170,7 +170,7 @@ class Tuner:
         value = 'n/a' if trial.values is None else '/'.join(f'{v:.4f}' for v in trial.values)
         best_txt = 'n/a' if best is None else f'{best.values[0]:.4f}'
         self._done_here += 1
-        counted = counted_trials(study)
+        counted = counted_trials(study.get_trials(deepcopy=False))
         per_trial = (time.monotonic() - self._started) / self._done_here
         remaining = max(self.cfg.study.n_trials - counted, 0)
         eta = remaining * per_trial / self.cfg.study.workers

@@ -23,11 +23,14 @@ from optuna.storages import BaseStorage
 from lidartune_ros.rosenv import MAX_DOMAIN_ID, ros_environment
 
 WAITING, RUNNING = optuna.trial.TrialState.WAITING, optuna.trial.TrialState.RUNNING
+FAIL = optuna.trial.TrialState.FAIL
 COUNTED = (WAITING, RUNNING, optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+STALE_CHECK_S = 5.0  # the heartbeat interval: a trial goes stale after the 20 s grace period
 
 
 class TrialGate:
-    """A lock shared by every worker of a study: PostgreSQL advisory lock or a file lock."""
+    """A lock shared by every worker of a study: PostgreSQL advisory lock or a file lock
+    (SQLite, journal file)."""
 
     def __init__(self, url: str, study_name: str) -> None:
         self.url, self.key = url, zlib.crc32(study_name.encode()) & 0x7FFFFFFF
@@ -36,8 +39,9 @@ class TrialGate:
         if url.startswith('postgresql'):
             import sqlalchemy
             self._engine = sqlalchemy.create_engine(url, pool_pre_ping=True)
-        elif url.startswith('sqlite:///'):
-            self._path = Path(url[len('sqlite:///'):] + '.lock')
+        for scheme in ('sqlite:///', 'journal:///'):  # file storages: a lock file beside
+            if url.startswith(scheme):
+                self._path = Path(url[len(scheme):] + '.gate')  # not .lock: the journal's own
 
     @contextmanager
     def __call__(self) -> Iterator[None]:
@@ -85,15 +89,13 @@ def heartbeat(storage: BaseStorage, trial: optuna.Trial) -> Iterator[None]:
         thread.join()
 
 
-def counted_trials(study: optuna.Study) -> int:
+def counted_trials(trials: list[optuna.trial.FrozenTrial]) -> int:
     """Trials toward ``n_trials``: all but those a dead worker left (failed stale, retried).
 
-    A trial the tuner itself fails carries a ``fail_reason``; a stale one does not. Counted
-    without reading every trial, so the cost per trial does not grow with the study.
+    A trial the tuner itself fails carries a ``fail_reason``; a stale one does not.
     """
-    failed = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,))
-    stale = sum(1 for t in failed if 'fail_reason' not in t.user_attrs)
-    return len(study.get_trials(deepcopy=False, states=COUNTED)) + len(failed) - stale
+    return sum(1 for t in trials if t.state in COUNTED
+               or (t.state == FAIL and 'fail_reason' in t.user_attrs))
 
 
 def run_shared(study: optuna.Study, gate: TrialGate, n_trials: int,
@@ -102,23 +104,29 @@ def run_shared(study: optuna.Study, gate: TrialGate, n_trials: int,
     """Ask and run trials until the study holds ``n_trials`` (with every other worker).
 
     Stale trials of dead workers are failed (and re-queued by the storage's callback) on
-    the way; ``hold`` blocks while paused and says when to stop early.
+    the way, checked once per heartbeat interval; ``hold`` blocks while paused and says when
+    to stop early. One read of the trials per loop: finished ones come from Optuna's cache.
     """
+    checked = -float('inf')
     with warnings.catch_warnings():
         # heartbeats with ask/tell are ours (``heartbeat``), not Study.optimize's
         warnings.filterwarnings('ignore', 'Heartbeat of storage', UserWarning)
         warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
         while not hold():
-            optuna.storages.fail_stale_trials(study)
+            if time.monotonic() - checked >= STALE_CHECK_S:
+                optuna.storages.fail_stale_trials(study)
+                checked = time.monotonic()
             with gate():
-                open_trials = study.get_trials(deepcopy=False, states=(WAITING, RUNNING))
-                full = counted_trials(study) >= n_trials
+                trials = study.get_trials(deepcopy=False)
+                open_trials = [t for t in trials if t.state in (WAITING, RUNNING)]
+                full = counted_trials(trials) >= n_trials
                 if full and not open_trials:
                     return
                 waiting = any(t.state == WAITING for t in open_trials)
                 trial = study.ask() if waiting or not full else None
             if trial is None:  # others still run trials; one may be stale and retried
                 time.sleep(1.0)
+                checked = -float('inf')
                 continue
             run_trial(trial)
 
