@@ -8,7 +8,9 @@ by the real tuner (``lidartune tune``) against the bundled node.
 
     python benchmarks/reproduction.py [--out repro_out] [--seeds 0 1 2] [--trials 20]
 
-Finished runs are kept in OUT and skipped when the script runs again.
+Finished runs are kept in OUT and skipped when the script runs again. ``--reselect gmean``
+also shows, per study, the trial another aggregate would have chosen from the same trials
+(training scores only) and its test error (KissICP in-process, as deterministic as the node).
 """
 
 import argparse
@@ -120,6 +122,27 @@ def tables(results: dict[str, list[dict]]) -> str:
     return '\n'.join(lines) + '\n'
 
 
+def reselect(out: Path, cfg: dict, how: str) -> tuple[int, float]:
+    """The trial ``how`` prefers among a finished study's trials, and its test mean [%]."""
+    import optuna
+    from testbed import run
+
+    from lidartune_ros.bag import GroundTruthSource, read_sequence
+    from lidartune_ros.metrics import kitti_rte
+    from lidartune_ros.objective import aggregate
+    name = cfg['study']['name']
+    study = optuna.load_study(study_name=name, storage=f'sqlite:///{out / name / "study.db"}')
+    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    chosen = min(done, key=lambda t: aggregate(
+        [v for k, v in t.user_attrs.items() if k.startswith('seq.')], how))
+    values = {**cfg['fixed'], **chosen.params, 'registration.max_num_threads': 1}
+    errors = []
+    for bag in cfg['data']['test']:
+        seq = read_sequence(bag, ground_truth=GroundTruthSource(topic='/ground_truth'))
+        errors.append(kitti_rte([(seq.gt, run(seq, values))], LENGTHS).value)
+    return chosen.number, mean(errors)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument('--out', type=Path, default=Path('repro_out'))
@@ -128,16 +151,28 @@ def main() -> None:
     parser.add_argument('--start', type=int, default=100)
     parser.add_argument('--frames', type=int, default=60)
     parser.add_argument('--workers', type=int, default=2)
+    parser.add_argument('--reselect', choices=['gmean', 'max'])
     args = parser.parse_args()
     if not KITTI.is_dir():
         sys.exit(f'{KITTI}: KITTI trajectories not found')
     bags = make_bags(args.out, args.start, args.frames)
-    results = {label: [run_study(args.out, study_config(bags, seed, copies, args.trials),
-                                 args.workers) for seed in args.seeds]
+    configs = {label: [study_config(bags, seed, copies, args.trials) for seed in args.seeds]
                for label, copies in (('tuned', 0), ('tuned + aug', 4))}
+    results = {label: [run_study(args.out, cfg, args.workers) for cfg in cfgs]
+               for label, cfgs in configs.items()}
     print(f'VLP-16, KITTI trajectories frames {args.start}..{args.start + args.frames}, '
           f'{args.trials} trials, seeds {args.seeds}, segments {LENGTHS} m\n')
     print(tables(results))
+    if args.reselect:
+        base_test = mean([r[2] for r in results['tuned'][0]['rows'] if r[1] == 'test'])
+        print(f'\nRe-selected with objective.aggregate = {args.reselect} among the same trials:')
+        for label, cfgs in configs.items():
+            for cfg, summary in zip(cfgs, results[label]):
+                number, test = reselect(args.out, cfg, args.reselect)
+                tuned = mean([r[3] for r in summary['rows'] if r[1] == 'test'])
+                print(f'  {cfg["study"]["name"]} ({label}): trial {number}, test '
+                      f'{test:.3f} % ({change(base_test, test):+.1f} %; the mean\'s choice '
+                      f'{change(base_test, tuned):+.1f} %)')
 
 
 if __name__ == '__main__':

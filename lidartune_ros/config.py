@@ -126,7 +126,7 @@ CHOICES = {'study.sampler.type': ('tpe', 'random'), 'target.mode': ('live', 'res
            'study.pruner': ('none', 'median', 'wilcoxon'),
            'replay.mode': ('lockstep', 'rate')}
 PARAM_TYPES = ('float', 'int', 'bool', 'categorical')
-AGGREGATE = re.compile(r'mean|max|mean\+(k|\d+(\.\d*)?)\*std')
+AGGREGATE = re.compile(r'mean|max|gmean|mean\+(k|\d+(\.\d*)?)\*std')
 
 
 def _convert(value: Any, hint: Any, key: str) -> Any:
@@ -220,8 +220,8 @@ def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
     if not cfg.data.train:
         raise ConfigError('data.train: at least one training sequence is needed')
     if not AGGREGATE.fullmatch(cfg.objective.aggregate):
-        raise ConfigError(f'objective.aggregate: must be mean, max or mean+k*std (k a number), '
-                          f'got {cfg.objective.aggregate!r}')
+        raise ConfigError(f'objective.aggregate: must be mean, max, gmean or mean+k*std '
+                          f'(k a number), got {cfg.objective.aggregate!r}')
     if cfg.objective.multi_objective and cfg.study.pruner != 'none':
         raise ConfigError('study.pruner: Optuna cannot prune multi-objective studies; '
                           'set study.pruner: none or objective.multi_objective: false')

@@ -43,9 +43,15 @@ def check_diverged(traj: Trajectory, max_step_m: float) -> None:
 
 
 def aggregate(values: list[float], how: str, k: float = 1.0) -> float:
-    """``mean`` (the paper), ``max``, or ``mean+k*std`` over sequences and copies."""
+    """``mean`` (the paper), ``max``, ``mean+k*std`` or ``gmean`` over sequences and copies.
+
+    ``gmean`` (geometric mean) weighs every sequence by its relative change, so one sequence
+    with a large error (a failing highway run) does not outweigh the others.
+    """
     if how == 'max':
         return float(np.max(values))
+    if how == 'gmean':
+        return float(np.exp(np.mean(np.log(np.maximum(values, 1e-12)))))
     if how.startswith('mean+'):
         factor = how[len('mean+'):-len('*std')]
         return float(np.mean(values) + (k if factor == 'k' else float(factor)) * np.std(values))

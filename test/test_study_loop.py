@@ -85,6 +85,9 @@ def test_aggregates():
     assert aggregate(values, 'mean') == 3.0 and aggregate(values, 'max') == 6.0
     assert aggregate(values, 'mean+2*std') == pytest.approx(3.0 + 2 * np.std(values))
     assert aggregate(values, 'mean+k*std', k=0.5) == pytest.approx(3.0 + 0.5 * np.std(values))
+    assert aggregate([1.0, 4.0, 16.0], 'gmean') == pytest.approx(4.0)
+    # halving the small error counts as much as halving the large one
+    assert aggregate([0.5, 40.0], 'gmean') == pytest.approx(aggregate([1.0, 20.0], 'gmean'))
     with pytest.raises(ConfigError, match='objective.aggregate'):
         parse_config({'data': {'train': ['x']}, 'objective': {'aggregate': 'median'}})
 
