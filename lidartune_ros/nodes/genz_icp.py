@@ -5,12 +5,10 @@ conventions as ``kiss_icp_node``: odometry on ``genz/odometry`` stamped with the
 stamp, ranged descriptors, new values taking effect at the next ``~/reset``.
 """
 
-import sys
-
 from genz_icp.config import GenZConfig
 from genz_icp.genz_icp import GenZICP
 
-from lidartune_ros.nodes.odometry_node import OdometryNode, Tunable, run, sectioned_config
+from lidartune_ros.nodes.odometry_node import Tunable, entry_point, sectioned_config
 
 TUNABLES: dict[str, Tunable] = {
     'data.max_range': Tunable(100.0, 1.0, 500.0, 'points farther than this are dropped [m]'),
@@ -39,16 +37,5 @@ def genz_config(values: dict) -> GenZConfig:
     return sectioned_config(GenZConfig(), values)
 
 
-class GenzIcpNode(OdometryNode):
-    def __init__(self, **kwargs) -> None:
-        super().__init__('genz_icp_node', 'genz/odometry', TUNABLES,
-                         lambda values: GenZICP(genz_config(values)), **kwargs)
-
-
-def main(args: list[str] | None = None) -> int:
-    """Entry point of ``genz_icp_node`` / ``lidartune genz-icp-node``."""
-    return run(GenzIcpNode, args, 'usage: genz_icp_node [--ros-args ...]\n\n' + __doc__)
-
-
-if __name__ == '__main__':
-    sys.exit(main())
+main = entry_point('genz_icp_node', 'genz/odometry', TUNABLES,
+                   lambda values: GenZICP(genz_config(values)), __doc__)

@@ -4,12 +4,10 @@ Parameter names and defaults follow the C++ ``kiss_icp_node``; odometry on ``kis
 stamped with the cloud's stamp. New values take effect at the next ``~/reset``.
 """
 
-import sys
-
 from kiss_icp.config import KISSConfig
 from kiss_icp.kiss_icp import KissICP
 
-from lidartune_ros.nodes.odometry_node import OdometryNode, Tunable, run, sectioned_config
+from lidartune_ros.nodes.odometry_node import Tunable, entry_point, sectioned_config
 
 TUNABLES: dict[str, Tunable] = {
     'data.max_range': Tunable(100.0, 1.0, 500.0, 'points farther than this are dropped [m]'),
@@ -33,16 +31,5 @@ def kiss_config(values: dict) -> KISSConfig:
     return sectioned_config(KISSConfig(), values)
 
 
-class KissIcpNode(OdometryNode):
-    def __init__(self, **kwargs) -> None:
-        super().__init__('kiss_icp_node', 'kiss/odometry', TUNABLES,
-                         lambda values: KissICP(kiss_config(values)), **kwargs)
-
-
-def main(args: list[str] | None = None) -> int:
-    """Entry point of ``kiss_icp_node`` / ``lidartune kiss-icp-node``."""
-    return run(KissIcpNode, args, 'usage: kiss_icp_node [--ros-args ...]\n\n' + __doc__)
-
-
-if __name__ == '__main__':
-    sys.exit(main())
+main = entry_point('kiss_icp_node', 'kiss/odometry', TUNABLES,
+                   lambda values: KissICP(kiss_config(values)), __doc__)

@@ -130,20 +130,23 @@ class OdometryNode(Node):
             self.get_parameter('orientation_covariance').value))
 
 
-def run(make_node: Callable[[], Node], argv: list[str] | None, usage: str) -> int:
-    """Entry point of a bundled node: ``--help``, the loopback environment, spin until done."""
-    argv = sys.argv if argv is None else argv
-    if '--help' in argv or '-h' in argv:
-        print(usage.strip())
+def entry_point(name: str, odom_topic: str, tunables: dict[str, Tunable],
+                build: Callable[[dict], Any], doc: str) -> Callable[[list[str] | None], int]:
+    """``main`` of a bundled node: ``--help``, the loopback environment, spin until done."""
+    def main(argv: list[str] | None = None) -> int:
+        argv = sys.argv if argv is None else argv
+        if '--help' in argv or '-h' in argv:
+            print(f'usage: {name} [--ros-args ...]\n\n{doc.strip()}')
+            return 0
+        apply_ros_environment()
+        rclpy.init(args=argv)
+        node = OdometryNode(name, odom_topic, tunables, build)
+        try:
+            rclpy.spin(node)
+        except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+            pass
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown()
         return 0
-    apply_ros_environment()
-    rclpy.init(args=argv)
-    node = make_node()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return main
