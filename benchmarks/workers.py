@@ -9,7 +9,8 @@ A. A trivial objective, 8 worker processes sharing one study through ``run_share
    time / trials = the study's throughput limit. SQLite (file lock), JournalFileBackend,
    PostgreSQL.
 B. ``lidartune tune`` on a small simulated bag with 1 and 2 workers (each node on one ICP
-   thread): trials per hour from the trials' own start/end times.
+   thread): trials per hour from the trials' own start/end times, over the whole run and
+   per worker from its first trial on (what an overnight run sees).
 """
 
 import argparse
@@ -68,8 +69,10 @@ def storage_overhead(url: str, workers: int = 8, n_trials: int = 320,
     return wall
 
 
-def trials_per_hour(workers: int, bag: Path, tmp: Path) -> float:
-    cfg = {'study': {'name': f'speed{workers}', 'n_trials': 8, 'workers': workers,
+def trials_per_hour(workers: int, bag: Path, tmp: Path, n_trials: int = 16) -> tuple[float, float]:
+    """Trials/hour from the first start to the last end, and summed over the workers from each
+    one's first trial start to its last trial end (steady state, without start-up)."""
+    cfg = {'study': {'name': f'speed{workers}', 'n_trials': n_trials, 'workers': workers,
                      'sampler': {'type': 'random', 'seed': 0}},
            'target': {'node': '/kiss_icp_node',
                       'command': ['lidartune', 'kiss-icp-node', '--ros-args', '-r',
@@ -85,9 +88,15 @@ def trials_per_hour(workers: int, bag: Path, tmp: Path) -> float:
                    capture_output=True)
     study = optuna.load_study(study_name=f'speed{workers}',
                               storage=f'sqlite:///{out / "study.db"}')
-    first = min(t.datetime_start for t in study.trials)
-    last = max(t.datetime_complete for t in study.trials)
-    return len(study.trials) / (last - first).total_seconds() * 3600
+    window = (max(t.datetime_complete for t in study.trials)
+              - min(t.datetime_start for t in study.trials)).total_seconds()
+    steady = 0.0
+    for worker in {t.user_attrs['worker'] for t in study.trials}:
+        own = [t for t in study.trials if t.user_attrs['worker'] == worker]
+        span = (max(t.datetime_complete for t in own)
+                - min(t.datetime_start for t in own)).total_seconds()
+        steady += len(own) / span * 3600
+    return len(study.trials) / window * 3600, steady
 
 
 def main() -> None:
@@ -118,8 +127,10 @@ def main() -> None:
     from lidartune_ros.simulate import simulate
     apply_ros_environment(61)
     bag = write_sequence(tmp / 'bag', simulate('vlp16', 'urban', 40, seed=4))
-    one, two = trials_per_hour(1, bag, tmp), trials_per_hour(2, bag, tmp)
-    print(f'B. trials/hour: 1 worker {one:.0f}, 2 workers {two:.0f} -> {two / one:.2f}x '
+    (one, one_steady), (two, two_steady) = (trials_per_hour(n, bag, tmp) for n in (1, 2))
+    print(f'B. trials/hour, first start to last end: 1 worker {one:.0f}, 2 workers {two:.0f} '
+          f'-> {two / one:.2f}x; steady state (each worker from its first trial): '
+          f'{one_steady:.0f} vs {two_steady:.0f} -> {two_steady / one_steady:.2f}x '
           f'(goal >= 1.8x on 2 cores)')
 
 
