@@ -65,9 +65,11 @@ def study_config(bags: dict[str, Path], seed: int, copies: int, n_trials: int) -
             'objective': {'metric': 'kitti', 'lengths': LENGTHS, 'aggregate': 'mean'}}
 
 
-def run_study(out: Path, cfg: dict, workers: int) -> dict:
+def run_study(out: Path, cfg: dict, workers: int, run_missing: bool = True) -> dict | None:
     run = out / cfg['study']['name']
     if not (run / 'summary.json').exists():
+        if not run_missing:
+            return None
         run.mkdir(parents=True, exist_ok=True)
         (run / 'config.yaml').write_text(yaml.safe_dump(cfg))
         start = time.monotonic()
@@ -143,6 +145,11 @@ def reselect(out: Path, cfg: dict, how: str) -> tuple[int, float]:
     return chosen.number, mean(errors)
 
 
+def _seeds(configs: dict[str, list[dict]]) -> dict[str, list[dict]]:
+    return {label: [{'sampler_seed': c['study']['sampler']['seed']} for c in cfgs]
+            for label, cfgs in configs.items() if cfgs}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument('--out', type=Path, default=Path('repro_out'))
@@ -152,22 +159,30 @@ def main() -> None:
     parser.add_argument('--frames', type=int, default=60)
     parser.add_argument('--workers', type=int, default=2)
     parser.add_argument('--reselect', choices=['gmean', 'max'])
+    parser.add_argument('--finished-only', action='store_true',
+                        help='table the finished studies, run nothing')
     args = parser.parse_args()
     if not KITTI.is_dir():
         sys.exit(f'{KITTI}: KITTI trajectories not found')
     bags = make_bags(args.out, args.start, args.frames)
     configs = {label: [study_config(bags, seed, copies, args.trials) for seed in args.seeds]
                for label, copies in (('tuned', 0), ('tuned + aug', 4))}
+    for label, cfgs in configs.items():
+        done = [(cfg, run_study(args.out, cfg, args.workers, not args.finished_only))
+                for cfg in cfgs]
+        configs[label] = [cfg for cfg, summary in done if summary is not None]
     results = {label: [run_study(args.out, cfg, args.workers) for cfg in cfgs]
-               for label, cfgs in configs.items()}
+               for label, cfgs in configs.items() if cfgs}
     print(f'VLP-16, KITTI trajectories frames {args.start}..{args.start + args.frames}, '
-          f'{args.trials} trials, seeds {args.seeds}, segments {LENGTHS} m\n')
+          f'{args.trials} trials, segments {LENGTHS} m; seeds: '
+          + ', '.join(f'{label} {[c["sampler_seed"] for c in cfgs]}'
+                      for label, cfgs in _seeds(configs).items()) + '\n')
     print(tables(results))
     if args.reselect:
         base_test = mean([r[2] for r in results['tuned'][0]['rows'] if r[1] == 'test'])
         print(f'\nRe-selected with objective.aggregate = {args.reselect} among the same trials:')
-        for label, cfgs in configs.items():
-            for cfg, summary in zip(cfgs, results[label]):
+        for label, summaries in results.items():
+            for cfg, summary in zip(configs[label], summaries):
                 number, test = reselect(args.out, cfg, args.reselect)
                 tuned = mean([r[3] for r in summary['rows'] if r[1] == 'test'])
                 print(f'  {cfg["study"]["name"]} ({label}): trial {number}, test '

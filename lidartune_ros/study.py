@@ -1,9 +1,7 @@
 """The tuning loop: sequences -> augmentation -> target node -> metric -> Optuna study."""
 
 import logging
-import os
 import signal
-import socket
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
@@ -32,7 +30,7 @@ from lidartune_ros.space import (
 )
 from lidartune_ros.storage import open_study
 from lidartune_ros.trajectory import write_tum
-from lidartune_ros.workers import TrialGate, counted_trials, heartbeat, run_shared
+from lidartune_ros.workers import TrialGate, counted_trials, heartbeat, run_shared, worker_id
 
 LOG = logging.getLogger('lidartune')
 
@@ -134,7 +132,7 @@ class Tuner:
         return order
 
     def objective(self, trial: optuna.Trial) -> float | tuple[float, float]:
-        trial.set_user_attr('worker', f'{socket.gethostname()}:{os.getpid()}')
+        trial.set_user_attr('worker', worker_id())
         values = suggest(trial, self.cfg.parameters)
         obj = self.cfg.objective
         try:

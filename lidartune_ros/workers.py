@@ -7,6 +7,7 @@ global cap; heartbeats let a killed worker's trial be failed and retried by the 
 
 import fcntl
 import os
+import socket
 import subprocess
 import sys
 import threading
@@ -129,6 +130,17 @@ def run_shared(study: optuna.Study, gate: TrialGate, n_trials: int,
                 checked = -float('inf')
                 continue
             run_trial(trial)
+
+
+def worker_id() -> str:
+    """``host:pid`` of this process, stored with each of its trials."""
+    return f'{socket.gethostname()}:{os.getpid()}'
+
+
+def worker_seed(seed: int, shared: bool) -> int:
+    """The sampler seed of this process: ``seed`` itself unless other processes share the
+    study, which would otherwise draw the very same parameters in TPE's random start-up."""
+    return (seed + zlib.crc32(worker_id().encode())) % 2**32 if shared else seed
 
 
 def worker_domain(base: int, index: int) -> int:

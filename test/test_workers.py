@@ -37,8 +37,8 @@ def storage(request, tmp_path):
 
 def _config(tmp_path: Path, bag: Path, n_trials: int, workers: int) -> Path:
     cfg = {'study': {'name': f'pool_{uuid.uuid4().hex[:8]}', 'n_trials': n_trials,
-                     'workers': workers, 'sampler': {'type': 'tpe', 'seed': 0,
-                                                     'n_startup_trials': 2}},
+                     'workers': workers,  # TPE's random start-up: every worker seeded alike
+                     'sampler': {'type': 'tpe', 'seed': 0, 'n_startup_trials': 8}},
            'target': {'node': '/kiss_icp_node', 'mode': 'live', 'command': NODE_COMMAND},
            'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0},
                           'mapping.max_points_per_voxel': {'type': 'int', 'low': 5,
