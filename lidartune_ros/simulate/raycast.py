@@ -7,34 +7,51 @@ height along the column decides which wall, roof or underside it hits.
 
 import numpy as np
 
-from lidartune_ros.simulate.world import BOX, CIRCLE, World
+from lidartune_ros.simulate.world import BOX, World
 
 _INF = np.inf
 
 
 def _circle_spans(ox, oy, ux, uy, cx, cy, r):
-    """Entry/exit horizontal distances of rays (C,) through circles (M,): (C, M) each."""
-    rx, ry = ox[:, None] - cx[None], oy[:, None] - cy[None]
-    b = rx * ux[:, None] + ry * uy[:, None]
-    disc = b * b - (rx * rx + ry * ry - r[None] ** 2)
+    """Entry/exit horizontal distances of rays through circles, pair by pair (same shapes)."""
+    rx, ry = ox - cx, oy - cy
+    b = rx * ux + ry * uy
+    disc = b * b - (rx * rx + ry * ry - r ** 2)
     root = np.sqrt(np.maximum(disc, 0.0))
     hit = disc > 0.0
     return np.where(hit, -b - root, _INF), np.where(hit, -b + root, -_INF)
 
 
 def _box_spans(ox, oy, ux, uy, cx, cy, a, b, yaw):
-    """Entry/exit horizontal distances of rays (C,) through rotated boxes (M,)."""
-    c, s = np.cos(yaw)[None], np.sin(yaw)[None]
-    rx, ry = ox[:, None] - cx[None], oy[:, None] - cy[None]
+    """Entry/exit horizontal distances of rays through rotated boxes, pair by pair."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    rx, ry = ox - cx, oy - cy
     px, py = rx * c + ry * s, -rx * s + ry * c
-    dx, dy = ux[:, None] * c + uy[:, None] * s, -ux[:, None] * s + uy[:, None] * c
+    dx, dy = ux * c + uy * s, -ux * s + uy * c
     dx, dy = np.where(dx == 0, 1e-12, dx), np.where(dy == 0, 1e-12, dy)
-    tx1, tx2 = (-a[None] - px) / dx, (a[None] - px) / dx
-    ty1, ty2 = (-b[None] - py) / dy, (b[None] - py) / dy
+    tx1, tx2 = (-a - px) / dx, (a - px) / dx
+    ty1, ty2 = (-b - py) / dy, (b - py) / dy
     s_in = np.maximum(np.minimum(tx1, tx2), np.minimum(ty1, ty2))
     s_out = np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2))
     hit = s_in < s_out
     return np.where(hit, s_in, _INF), np.where(hit, s_out, -_INF)
+
+
+def _facing(world: World, origins: np.ndarray, azimuths: np.ndarray) -> np.ndarray:
+    """(C, M) mask of the columns whose ray can meet each prism (a superset, never less).
+
+    A ray from any origin within ``spread`` of the sweep's centre that meets a footprint of
+    bounding radius r also meets, shifted to the centre, the disc of radius r + spread.
+    """
+    centre = origins[len(origins) // 2, :2]
+    spread = float(np.hypot(*(origins[:, :2] - centre).T).max())
+    reach = np.where(world.kind == BOX, np.hypot(world.a, world.b), world.a) + spread
+    dx, dy = world.cx - centre[0], world.cy - centre[1]
+    dist = np.hypot(dx, dy)
+    half = np.where(dist > reach, np.arcsin(np.minimum(reach / np.maximum(dist, 1e-9), 1.0)),
+                    np.pi)
+    off = np.abs((azimuths[:, None] - np.arctan2(dy, dx)[None] + np.pi) % (2 * np.pi) - np.pi)
+    return off <= half[None] + 1e-9
 
 
 def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.ndarray,
@@ -50,14 +67,17 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
     best = np.full((n_cols, n_beams), _INF)
     value = np.full((n_cols, n_beams), world.ground_intensity)
     if len(world):
-        circle, box = world.kind == CIRCLE, world.kind == BOX
-        spans = [_circle_spans(ox, oy, ux, uy, world.cx[circle], world.cy[circle],
-                               world.a[circle]),
-                 _box_spans(ox, oy, ux, uy, world.cx[box], world.cy[box], world.a[box],
-                            world.b[box], world.yaw[box])]
-        s_in = np.concatenate([s[0] for s in spans], axis=1)
-        s_out = np.concatenate([s[1] for s in spans], axis=1)
-        order = np.concatenate([np.flatnonzero(circle), np.flatnonzero(box)])
+        col, pid = np.nonzero(_facing(world, origins, azimuths))
+        box = world.kind[pid] == BOX
+        args = (ox[col], oy[col], ux[col], uy[col], world.cx[pid], world.cy[pid], world.a[pid])
+        pair_in, pair_out = _circle_spans(*args)
+        if box.any():
+            box_in, box_out = _box_spans(*(v[box] for v in args), world.b[pid[box]],
+                                         world.yaw[pid[box]])
+            pair_in[box], pair_out[box] = box_in, box_out
+        s_in = np.full((n_cols, len(world)), _INF)
+        s_out = np.full((n_cols, len(world)), -_INF)
+        s_in[col, pid], s_out[col, pid] = pair_in, pair_out
         ahead = (s_out > 0) & (s_in < max_range)
         s_in = np.where(ahead, s_in, _INF)
         k = int(min(k_nearest, max(1, ahead.sum(axis=1).max())))  # prisms a column can meet
@@ -66,7 +86,7 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
         f32 = np.float32  # per ray and prism: float32 (um at 100 m) halves the memory traffic
         s_in = np.take_along_axis(s_in, near, 1)[:, None, :].astype(f32)
         s_out = np.take_along_axis(s_out, near, 1)[:, None, :].astype(f32)
-        prism = order[near]
+        prism = near
         zmin = world.zmin[prism][:, None, :].astype(f32)
         zmax = world.zmax[prism][:, None, :].astype(f32)
         tau, z0 = tan_el[None, :, None].astype(f32), oz[:, None, None].astype(f32)
@@ -81,10 +101,11 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
         first = np.argmin(hit, axis=2)
         best = np.take_along_axis(hit, first[..., None], 2)[..., 0].astype(np.float64)
         # a wall hit below the terrain means the ray met the ground first: no return there
-        hx, hy = ox[:, None] + best * ux[:, None], oy[:, None] + best * uy[:, None]
-        with np.errstate(invalid='ignore'):
-            buried = oz[:, None] + best * tan_el[None] < world.terrain.height(hx, hy)
-        best = np.where(buried, _INF, best)
+        col, beam = np.nonzero(np.isfinite(best))  # only the rays that hit a prism
+        dist = best[col, beam]
+        buried = oz[col] + dist * tan_el[beam] < world.terrain.height(
+            (ox[col] + dist * ux[col]).astype(f32), (oy[col] + dist * uy[col]).astype(f32))
+        best[col[buried], beam[buried]] = _INF
         value = np.where(np.isfinite(best), world.intensity[prism][
             np.arange(n_cols)[:, None], first], value)
     ground = _ground(world, ox, oy, oz, ux, uy, tan_el, max_range)
@@ -124,10 +145,14 @@ def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
     phase0 = ox * waves[:, 1] + oy * waves[:, 2] + waves[:, 3]  # (C, W)
     omega = ux * waves[:, 1] + uy * waves[:, 2]                   # (C, W)
 
-    def clearance(dist):  # (C, B): ray height over the terrain
-        c = above - dist * descent
+    def clearance(dist):  # (C, B): ray height over the terrain; in place, no temporaries
+        c, wave = above - dist * descent, np.empty_like(dist)
         for w, amplitude in enumerate(waves[:, 0]):
-            c -= amplitude * np.sin(phase0[:, w, None] + dist * omega[:, w, None])
+            np.multiply(dist, omega[:, w, None], out=wave)
+            wave += phase0[:, w, None]
+            np.sin(wave, out=wave)
+            wave *= amplitude
+            c -= wave
         return c
 
     lo = hi = near
