@@ -51,8 +51,10 @@ def make_bags(out: Path, start: int, frames: int) -> dict[str, Path]:
     return bags
 
 
-def study_config(bags: dict[str, Path], seed: int, copies: int, n_trials: int) -> dict:
-    return {'study': {'name': f'repro_c{copies}_s{seed}', 'n_trials': n_trials,
+def study_config(bags: dict[str, Path], seed: int, copies: int, n_trials: int,
+                 how: str = 'mean') -> dict:
+    suffix = '' if how == 'mean' else f'_{how}'
+    return {'study': {'name': f'repro_c{copies}_s{seed}{suffix}', 'n_trials': n_trials,
                       'sampler': {'type': 'tpe', 'seed': seed, 'n_startup_trials': 8}},
             'target': {'node': '/kiss_icp_node', 'mode': 'live',
                        'command': ['lidartune', 'kiss-icp-node', '--ros-args', '-r',
@@ -62,7 +64,7 @@ def study_config(bags: dict[str, Path], seed: int, copies: int, n_trials: int) -
             'data': {'train': [str(bags[s]) for s in TRAIN],
                      'test': [str(bags[s]) for s in TEST]},
             'augmentation': {'copies': copies, 'seed': seed},
-            'objective': {'metric': 'kitti', 'lengths': LENGTHS, 'aggregate': 'mean'}}
+            'objective': {'metric': 'kitti', 'lengths': LENGTHS, 'aggregate': how}}
 
 
 def run_study(out: Path, cfg: dict, workers: int, run_missing: bool = True) -> dict | None:
@@ -158,6 +160,10 @@ def main() -> None:
     parser.add_argument('--start', type=int, default=100)
     parser.add_argument('--frames', type=int, default=60)
     parser.add_argument('--workers', type=int, default=2)
+    parser.add_argument('--aggregate', default='mean', choices=['mean', 'gmean', 'max'],
+                        help='objective.aggregate of the studies')
+    parser.add_argument('--copies', type=int, nargs='+', default=[0, 4],
+                        help='configurations: augmented copies (0 = tuned, 4 = tuned + aug)')
     parser.add_argument('--reselect', choices=['gmean', 'max'])
     parser.add_argument('--finished-only', action='store_true',
                         help='table the finished studies, run nothing')
@@ -165,8 +171,10 @@ def main() -> None:
     if not KITTI.is_dir():
         sys.exit(f'{KITTI}: KITTI trajectories not found')
     bags = make_bags(args.out, args.start, args.frames)
-    configs = {label: [study_config(bags, seed, copies, args.trials) for seed in args.seeds]
-               for label, copies in (('tuned', 0), ('tuned + aug', 4))}
+    configs = {('tuned' if copies == 0 else f'tuned + aug x{copies}')
+               + ('' if args.aggregate == 'mean' else f' ({args.aggregate})'):
+               [study_config(bags, seed, copies, args.trials, args.aggregate)
+                for seed in args.seeds] for copies in args.copies}
     for label, cfgs in configs.items():
         done = [(cfg, run_study(args.out, cfg, args.workers, not args.finished_only))
                 for cfg in cfgs]
@@ -179,7 +187,8 @@ def main() -> None:
                       for label, cfgs in _seeds(configs).items()) + '\n')
     print(tables(results))
     if args.reselect:
-        base_test = mean([r[2] for r in results['tuned'][0]['rows'] if r[1] == 'test'])
+        base_test = mean([r[2] for r in next(iter(results.values()))[0]['rows']
+                          if r[1] == 'test'])
         print(f'\nRe-selected with objective.aggregate = {args.reselect} among the same trials:')
         for label, summaries in results.items():
             for cfg, summary in zip(configs[label], summaries):
