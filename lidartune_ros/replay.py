@@ -64,7 +64,7 @@ class LockstepPlayer:
         """Publish at the recorded pace x ``rate`` (for nodes that need real timing)."""
         self._received.clear()
         self.wait_connected(self.scan_timeout_s)
-        sent: dict[int, float] = {}
+        sent: set[int] = set()
         start, first = time.perf_counter(), int(seq.stamps_ns[0])
         for stamp, msg in zip(seq.stamps_ns, messages):
             due = start + (int(stamp) - first) * 1e-9 / rate
@@ -72,12 +72,12 @@ class LockstepPlayer:
             if not alive():
                 raise ReplayError('node died')
             self.pub.publish(msg)
-            sent[int(stamp)] = time.perf_counter()
-        self._spin_until(lambda: len(self._received.keys() & sent.keys()) == len(sent)
-                         or not alive(), self.scan_timeout_s)
+            sent.add(int(stamp))
+        self._spin_until(lambda: sent <= self._received.keys() or not alive(),
+                         self.scan_timeout_s)
         if not alive():
             raise ReplayError('node died')
-        return self._result(seq, len(sent) - len(self._received.keys() & sent.keys()), [])
+        return self._result(seq, len(sent - self._received.keys()), [])
 
     def play(self, seq: Sequence, messages: list[PointCloud2] | None = None,
              alive: Callable[[], bool] = lambda: True, window: int = 1) -> ReplayResult:

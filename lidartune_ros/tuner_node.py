@@ -26,7 +26,7 @@ from lidartune_ros.rosenv import apply_ros_environment, ros_environment
 from lidartune_ros.storage import mask_url
 from lidartune_ros.study import Tuner, load_data
 from lidartune_ros.target import Target
-from lidartune_ros.workers import spawn_workers, worker_seed
+from lidartune_ros.workers import FILE_SCHEMES, spawn_workers, worker_seed
 
 LOG = logging.getLogger('lidartune')
 SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out', 'workers': 0,
@@ -96,7 +96,7 @@ def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
         study = replace(study, workers=node.setting('workers'))
     if study.workers > 1 and not cfg.target.command:
         raise ConfigError('study.workers: each worker starts its own node: set target.command')
-    remote = bool(study.storage) and not study.storage.startswith(('sqlite:///', 'journal:///'))
+    remote = bool(study.storage) and not study.storage.startswith(FILE_SCHEMES)
     shared = bool(node.setting('pool_worker')) or remote  # other processes ask the same study
     study = replace(study, sampler=replace(study.sampler, seed=worker_seed(study.sampler.seed,
                                                                           shared)))

@@ -22,11 +22,12 @@ import optuna
 from optuna.storages import BaseStorage
 
 from lidartune_ros.rosenv import MAX_DOMAIN_ID, ros_environment
+from lidartune_ros.storage import HEARTBEAT_S
 
 WAITING, RUNNING = optuna.trial.TrialState.WAITING, optuna.trial.TrialState.RUNNING
 FAIL = optuna.trial.TrialState.FAIL
 COUNTED = (WAITING, RUNNING, optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
-STALE_CHECK_S = 5.0  # the heartbeat interval: a trial goes stale after the 20 s grace period
+FILE_SCHEMES = ('sqlite:///', 'journal:///')  # storages in one file on one host
 
 
 class TrialGate:
@@ -40,7 +41,7 @@ class TrialGate:
         if url.startswith('postgresql'):
             import sqlalchemy
             self._engine = sqlalchemy.create_engine(url, pool_pre_ping=True)
-        for scheme in ('sqlite:///', 'journal:///'):  # file storages: a lock file beside
+        for scheme in FILE_SCHEMES:  # a lock file beside the storage's file
             if url.startswith(scheme):
                 self._path = Path(url[len(scheme):] + '.gate')  # not .lock: the journal's own
 
@@ -114,7 +115,7 @@ def run_shared(study: optuna.Study, gate: TrialGate, n_trials: int,
         warnings.filterwarnings('ignore', 'Heartbeat of storage', UserWarning)
         warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
         while not hold():
-            if time.monotonic() - checked >= STALE_CHECK_S:
+            if time.monotonic() - checked >= HEARTBEAT_S:
                 optuna.storages.fail_stale_trials(study)
                 checked = time.monotonic()
             with gate():
