@@ -6,7 +6,7 @@ test 06-10. Configurations: baseline (the node's defaults, trial 0 of every stud
 tuned with the paper's augmentation (4 copies); one study per configuration and seed, each run
 by the real tuner (``lidartune tune``) against the bundled node.
 
-    python benchmarks/reproduction.py [--out repro_out] [--seeds 0 1 2] [--trials 20]
+    python benchmarks/reproduction.py [--out repro_out] [--seeds 0 1 2] [--trials 32]
 
 Finished runs are kept in OUT and skipped when the script runs again. ``--reselect gmean``
 also shows, per study, the trial another aggregate would have chosen from the same trials
@@ -25,7 +25,7 @@ import yaml
 KITTI = Path(__file__).resolve().parents[2] / 'shared' / 'data' / 'kitti_trajectories'
 TRAIN = [f'{i:02d}' for i in range(6)]
 TEST = [f'{i:02d}' for i in range(6, 11)]
-SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.2, 'high': 2.0},
+SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0},
          'adaptive_threshold.initial_threshold': {'type': 'float', 'low': 0.5, 'high': 4.0,
                                                   'log': True},
          'mapping.max_points_per_voxel': {'type': 'int', 'low': 5, 'high': 40},
@@ -156,7 +156,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument('--out', type=Path, default=Path('repro_out'))
     parser.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2])
-    parser.add_argument('--trials', type=int, default=20)
+    parser.add_argument('--trials', type=int, default=32)
     parser.add_argument('--start', type=int, default=100)
     parser.add_argument('--frames', type=int, default=60)
     parser.add_argument('--workers', type=int, default=2)

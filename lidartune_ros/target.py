@@ -152,13 +152,22 @@ class Target:
         return True
 
     def ensure_live(self) -> None:
-        """live mode: use the running node, or start it once from ``target.command``."""
+        """live mode: start ``target.command`` once, or use the running node when there is none.
+
+        With a command the node is the tuner's own: a node of that name already answering on
+        this ROS domain (another tuner's?) would be shared, its trials mixed with ours.
+        """
         if self.process is not None and self.process.alive():
             return
-        if self.process is None:  # someone else's node: give it time to show up
+        if self.process is None:
             patience = 1.0 if self.cfg.command else self.cfg.startup_timeout_s
             if self.params.wait_for_services(timeout_sec=patience) and self._answers():
-                return
+                if not self.cfg.command:
+                    return
+                raise NodeError(f'{self.name} already runs on ROS_DOMAIN_ID '
+                                f'{self.env.get("ROS_DOMAIN_ID", "0")} (another tuner\'s node?); '
+                                f'target.command would share it: stop it, pick another '
+                                f'ROS_DOMAIN_ID, or empty target.command to tune that node')
         self.start()
 
     def stop(self) -> None:

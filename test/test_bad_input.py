@@ -112,3 +112,22 @@ def test_some_nan_points_are_dropped_not_an_error(tmp_path, small_seq):
     result = cli('augment', str(bag), str(out), '--copies', '1')
     assert result.returncode == 0, result.stderr
     assert (out / 'holes_aug0').is_dir()
+
+
+def test_a_node_of_another_tuner_is_not_shared(tmp_path, small_bag, ros_node):
+    """With target.command the node is the tuner's own; one already on the domain is refused."""
+    from rclpy.parameter_client import AsyncParameterClient
+
+    from lidartune_ros.rosenv import ros_environment
+    from lidartune_ros.target import NodeProcess
+    other = NodeProcess(NODE_COMMAND, ros_environment(), tmp_path / 'other.log')
+    try:
+        assert AsyncParameterClient(ros_node, '/kiss_icp_node').wait_for_services(30.0)
+        out = tmp_path / 'out'
+        url = _existing_study(out)
+        result = cli('tune', str(_config(tmp_path, small_bag)), '--out', str(out))
+        _fails_cleanly(result, '/kiss_icp_node already runs on ROS_DOMAIN_ID', 'target.command')
+        _untouched(url)
+        assert other.alive()
+    finally:
+        other.stop()
