@@ -2,19 +2,24 @@
 
     python benchmarks/workers.py [--skip-odometry]
 
-A. A trivial objective, 8 worker processes sharing one study through ``run_shared`` (the
-   tuner's own loop: stale check, lock, count, ask, heartbeat, tell) with the random sampler,
-   so that only the storage is measured (TPE's own cost is the sampler's, printed apart):
-   wall time x workers / trials = what the storage costs each worker per trial, and wall
-   time / trials = the study's throughput limit. SQLite (file lock), JournalFileBackend,
-   PostgreSQL.
-B. ``lidartune tune`` on a small simulated bag with 1 and 2 workers (each node on one ICP
-   thread): trials per hour from the trials' own start/end times, over the whole run and
-   per worker from its first trial on (what an overnight run sees).
+A. 8 worker processes sharing one study through ``run_shared`` (the tuner's own loop: stale
+   check, lock, count, ask, heartbeat, tell) with the random sampler, so that only the storage
+   is measured (TPE's own cost is the sampler's, printed apart). The storage time per trial is
+   what each worker spends between the end of one trial's work and the start of the next,
+   with trials of 1 s (workers waiting on their nodes, as real ones do; far below the
+   storage's throughput limit). With instant trials the eight processes only hammer the
+   storage: wall time / trials is the study's throughput limit. SQLite (file lock),
+   JournalFileBackend, PostgreSQL.
+B. ``lidartune tune`` on the README demo's training sequence with 1 and 2 workers (each node on
+   one ICP thread), the same 16 parameter sets enqueued for both: trials per hour from the
+   trials' own start/end times, over the whole run and per worker from its first trial on
+   (what an overnight run sees).
 """
 
 import argparse
 import multiprocessing
+import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -36,43 +41,59 @@ def _study_config(name: str, sampler: str) -> StudyConfig:
     return StudyConfig(name=name, sampler=SamplerConfig(type=sampler))
 
 
-def _worker(url: str, name: str, n_trials: int, sampler: str, ready) -> None:
+def _worker(url: str, name: str, n_trials: int, sampler: str, work_s: float, ready,
+            gaps) -> None:
     optuna.logging.set_verbosity(optuna.logging.ERROR)
     study = open_study(url, name, _study_config(name, sampler))
     ready.wait()  # imports and connections are not the storage's cost per trial
+    spans: list[tuple[float, float]] = []
 
     def run_trial(trial: optuna.Trial) -> None:
         with heartbeat(study._storage, trial):  # noqa: SLF001
+            start = time.perf_counter()
+            time.sleep(work_s)  # the trial's work: waiting on its node
+            spans.append((start, time.perf_counter()))
             study.tell(trial, trial.suggest_float('x', -1, 1) ** 2)
 
     run_shared(study, TrialGate(url, name), n_trials, run_trial)
+    # from the end of one trial's work to the start of the next: tell, stale check, lock,
+    # count, ask, heartbeat, all of it the storage's (the last trial has no next one)
+    gaps.put([nxt[0] - end for (_, end), nxt in zip(spans, spans[1:])])
 
 
-def storage_overhead(url: str, workers: int = 8, n_trials: int = 320,
-                     sampler: str = 'random') -> float:
-    """Wall time of the study [s] for ``n_trials`` trivial trials."""
+def storage_overhead(url: str, workers: int = 8, n_trials: int = 320, sampler: str = 'random',
+                     work_s: float = 0.0) -> tuple[float, list[float]]:
+    """Wall time of the study [s] for ``n_trials`` trials of ``work_s`` each, and every
+    worker's storage time between two of its trials [s]."""
     name = f'bench_{uuid.uuid4().hex[:8]}'
     open_study(url, name, _study_config(name, sampler))
     ctx = multiprocessing.get_context('spawn')
-    ready = ctx.Barrier(workers + 1)
-    procs = [ctx.Process(target=_worker, args=(url, name, n_trials, sampler, ready))
+    ready, gaps = ctx.Barrier(workers + 1), ctx.Queue()
+    procs = [ctx.Process(target=_worker,
+                         args=(url, name, n_trials, sampler, work_s, ready, gaps))
              for _ in range(workers)]
     for p in procs:
         p.start()
     ready.wait()
     start = time.perf_counter()
+    between = [gap for _ in procs for gap in gaps.get()]
     for p in procs:
         p.join()
     wall = time.perf_counter() - start
     study = optuna.load_study(study_name=name, storage=make_storage(url))
     assert len(study.trials) == n_trials, len(study.trials)
-    return wall
+    return wall, between
 
 
 def trials_per_hour(workers: int, bag: Path, tmp: Path, n_trials: int = 16) -> tuple[float, float]:
     """Trials/hour from the first start to the last end, and summed over the workers from each
-    one's first trial start to its last trial end (steady state, without start-up)."""
-    cfg = {'study': {'name': f'speed{workers}', 'n_trials': n_trials, 'workers': workers,
+    one's first trial start to its last trial end (steady state, without start-up).
+
+    Both runs evaluate the same ``n_trials`` parameter sets, enqueued before the tuner starts,
+    so that they do the same work whatever the workers' samplers would draw.
+    """
+    name = f'speed{workers}'
+    cfg = {'study': {'name': name, 'n_trials': n_trials, 'workers': workers,
                      'sampler': {'type': 'random', 'seed': 0}},
            'target': {'node': '/kiss_icp_node',
                       'command': ['lidartune', 'kiss-icp-node', '--ros-args', '-r',
@@ -80,23 +101,27 @@ def trials_per_hour(workers: int, bag: Path, tmp: Path, n_trials: int = 16) -> t
                                   'registration.max_num_threads:=1']},
            'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.8, 'high': 1.5}},
            'data': {'train': [str(bag)]}, 'objective': {'metric': 'rpe'}}
-    config = tmp / f'speed{workers}.yaml'
+    config = tmp / f'{name}.yaml'
     config.write_text(yaml.safe_dump(cfg))
     out = tmp / f'out{workers}'
+    out.mkdir()
+    url = f'sqlite:///{out / "study.db"}'
+    study = open_study(url, name, _study_config(name, 'random'))
+    for k in range(n_trials):  # the same voxel sizes in the same order for every run
+        study.enqueue_trial({'mapping.voxel_size': 0.8 + 0.7 * ((k * 7) % n_trials) / n_trials})
     exe = str(Path(sys.executable).parent / 'lidartune')
     subprocess.run([exe, 'tune', str(config), '--out', str(out)], check=True,
                    capture_output=True)
-    study = optuna.load_study(study_name=f'speed{workers}',
-                              storage=f'sqlite:///{out / "study.db"}')
-    window = (max(t.datetime_complete for t in study.trials)
-              - min(t.datetime_start for t in study.trials)).total_seconds()
+    trials = optuna.load_study(study_name=name, storage=url).trials
+    window = (max(t.datetime_complete for t in trials)
+              - min(t.datetime_start for t in trials)).total_seconds()
     steady = 0.0
-    for worker in {t.user_attrs['worker'] for t in study.trials}:
-        own = [t for t in study.trials if t.user_attrs['worker'] == worker]
+    for worker in {t.user_attrs['worker'] for t in trials}:
+        own = [t for t in trials if t.user_attrs['worker'] == worker]
         span = (max(t.datetime_complete for t in own)
                 - min(t.datetime_start for t in own)).total_seconds()
         steady += len(own) / span * 3600
-    return len(study.trials) / window * 3600, steady
+    return len(trials) / window * 3600, steady
 
 
 def main() -> None:
@@ -109,24 +134,29 @@ def main() -> None:
     n_trials, workers = 320, 8
     for label, url in urls.items():
         try:
-            wall = storage_overhead(url, workers, n_trials)
+            wall, _ = storage_overhead(url, workers, n_trials)
+            _, gaps = storage_overhead(url, workers, n_trials // 2, work_s=1.0)
         except Exception as err:  # noqa: BLE001 - e.g. no PostgreSQL server here
             print(f'A. {label}: not measured ({type(err).__name__}: {err})')
             continue
-        print(f'A. {label}, {workers} workers, {n_trials} trials: per trial and worker '
-              f'{1e3 * wall * workers / n_trials:.1f} ms'
-              + ('  (goal <= 50 ms)' if label == 'postgresql' else '')
-              + f', study throughput {1e3 * wall / n_trials:.1f} ms per trial')
-    wall = storage_overhead(urls['postgresql'], workers, n_trials, sampler='tpe')
-    print(f'A. for comparison, the same on PostgreSQL with TPE (constant liar) sampling: '
-          f'{1e3 * wall * workers / n_trials:.1f} ms per trial and worker')
+        print(f'A. {label}, {workers} workers: storage time per trial, in each worker between '
+              f'two trials of 1 s: median {1e3 * statistics.median(gaps):.1f} ms, '
+              f'mean {1e3 * statistics.mean(gaps):.1f} ms'
+              + ('  (goal <= 50 ms)' if label == 'postgresql' else ''))
+        print(f'   instant trials, {n_trials}: study throughput {1e3 * wall / n_trials:.1f} ms '
+              f'per trial; wall x workers / trials {1e3 * wall * workers / n_trials:.1f} ms '
+              f'(8 busy processes and the server on {os.cpu_count()} cores)')
+    _, gaps = storage_overhead(urls['postgresql'], workers, n_trials // 2, 'tpe', work_s=1.0)
+    print(f'A. for comparison, PostgreSQL with TPE (constant liar) sampling: median '
+          f'{1e3 * statistics.median(gaps):.1f} ms between two trials of 1 s')
     if args.skip_odometry:
         return
     from lidartune_ros.bag import write_sequence
     from lidartune_ros.rosenv import apply_ros_environment
     from lidartune_ros.simulate import simulate
     apply_ros_environment(61)
-    bag = write_sequence(tmp / 'bag', simulate('vlp16', 'urban', 40, seed=4))
+    # the README demo's training sequence
+    bag = write_sequence(tmp / 'bag', simulate('vlp16', 'urban', 80, seed=11))
     (one, one_steady), (two, two_steady) = (trials_per_hour(n, bag, tmp) for n in (1, 2))
     print(f'B. trials/hour, first start to last end: 1 worker {one:.0f}, 2 workers {two:.0f} '
           f'-> {two / one:.2f}x; steady state (each worker from its first trial): '
