@@ -1,7 +1,8 @@
 """Issue 11: the paper's Table I/II on simulated sequences along the real KITTI trajectories.
 
 Sequences: a VLP-16 driven along KITTI 00-10 (``../shared/data/kitti_trajectories``), frames
-``--start`` .. + ``--frames``; 01 through the highway scene, the others urban. Train 00-05,
+``--start`` .. + ``--frames``, all through the urban scene (``--scene-01 highway`` puts 01 on
+the highway, where a VLP-16 KISS-ICP loses track; use its own ``--out``). Train 00-05,
 test 06-10. Configurations: baseline (the node's defaults, trial 0 of every study), tuned,
 tuned with the paper's augmentation (4 copies); one study per configuration and seed, each run
 by the real tuner (``lidartune tune``) against the bundled node.
@@ -38,13 +39,13 @@ def lidartune(*args: str) -> None:
                    stdout=subprocess.DEVNULL)
 
 
-def make_bags(out: Path, start: int, frames: int) -> dict[str, Path]:
+def make_bags(out: Path, start: int, frames: int, scene_01: str) -> dict[str, Path]:
     bags = {}
     for seq in TRAIN + TEST:
         bag = out / 'bags' / f'kitti{seq}'
         if not bag.exists():
             lidartune('simulate', str(bag), '--sensor', 'vlp16',
-                      '--scene', 'highway' if seq == '01' else 'urban', '--frames', str(frames),
+                      '--scene', scene_01 if seq == '01' else 'urban', '--frames', str(frames),
                       '--trajectory', str(KITTI / f'{seq}.txt'), '--start', str(start),
                       '--seed', str(int(seq)))
         bags[seq] = bag
@@ -160,6 +161,8 @@ def main() -> None:
     parser.add_argument('--start', type=int, default=100)
     parser.add_argument('--frames', type=int, default=60)
     parser.add_argument('--workers', type=int, default=2)
+    parser.add_argument('--scene-01', default='urban', choices=['urban', 'highway'],
+                        help='scene of sequence 01 (KITTI 01 is a highway)')
     parser.add_argument('--aggregate', default='mean', choices=['mean', 'gmean', 'max'],
                         help='objective.aggregate of the studies')
     parser.add_argument('--copies', type=int, nargs='+', default=[0, 4],
@@ -170,7 +173,7 @@ def main() -> None:
     args = parser.parse_args()
     if not KITTI.is_dir():
         sys.exit(f'{KITTI}: KITTI trajectories not found')
-    bags = make_bags(args.out, args.start, args.frames)
+    bags = make_bags(args.out, args.start, args.frames, args.scene_01)
     configs = {('tuned' if copies == 0 else f'tuned + aug x{copies}')
                + ('' if args.aggregate == 'mean' else f' ({args.aggregate})'):
                [study_config(bags, seed, copies, args.trials, args.aggregate)
@@ -182,6 +185,7 @@ def main() -> None:
     results = {label: [run_study(args.out, cfg, args.workers) for cfg in cfgs]
                for label, cfgs in configs.items() if cfgs}
     print(f'VLP-16, KITTI trajectories frames {args.start}..{args.start + args.frames}, '
+          f'01 {args.scene_01}, '
           f'{args.trials} trials, segments {LENGTHS} m; seeds: '
           + ', '.join(f'{label} {[c["sampler_seed"] for c in cfgs]}'
                       for label, cfgs in _seeds(configs).items()) + '\n')
