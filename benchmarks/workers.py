@@ -13,7 +13,8 @@ A. 8 worker processes sharing one study through ``run_shared`` (the tuner's own 
 B. ``lidartune tune`` on the README demo's training sequence with 1 and 2 workers (each node on
    one ICP thread), the same 16 parameter sets enqueued for both: trials per hour from the
    trials' own start/end times, over the whole run and per worker from its first trial on
-   (what an overnight run sees).
+   (what an overnight run sees); beside it, what two bare KissICP processes get from the
+   two cores.
 """
 
 import argparse
@@ -124,6 +125,33 @@ def trials_per_hour(workers: int, bag: Path, tmp: Path, n_trials: int = 16) -> t
     return len(trials) / window * 3600, steady
 
 
+def _icp_loop(seq, ready, done) -> None:
+    from testbed import run
+    ready.wait()
+    run(seq, {'mapping.voxel_size': 1.0, 'registration.max_num_threads': 1})
+    done.put(time.perf_counter())
+
+
+def machine_ceiling(seq, repeats: int = 3) -> float:
+    """How much faster two in-process KissICP loops finish the same frames than one, each
+    alone on a core (no ROS, no storage): what the machine itself allows two workers."""
+    ctx = multiprocessing.get_context('spawn')
+
+    def wall(n: int) -> float:
+        ready, done = ctx.Barrier(n + 1), ctx.Queue()
+        procs = [ctx.Process(target=_icp_loop, args=(seq, ready, done)) for _ in range(n)]
+        for p in procs:
+            p.start()
+        ready.wait()
+        start = time.perf_counter()
+        end = max(done.get() for _ in procs)
+        for p in procs:
+            p.join()
+        return end - start
+
+    return statistics.median(2 * wall(1) / wall(2) for _ in range(repeats))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument('--skip-odometry', action='store_true')
@@ -156,12 +184,15 @@ def main() -> None:
     from lidartune_ros.simulate import simulate
     apply_ros_environment(61)
     # the README demo's training sequence
-    bag = write_sequence(tmp / 'bag', simulate('vlp16', 'urban', 80, seed=11))
+    seq = simulate('vlp16', 'urban', 80, seed=11)
+    bag = write_sequence(tmp / 'bag', seq)
     (one, one_steady), (two, two_steady) = (trials_per_hour(n, bag, tmp) for n in (1, 2))
     print(f'B. trials/hour, first start to last end: 1 worker {one:.0f}, 2 workers {two:.0f} '
           f'-> {two / one:.2f}x; steady state (each worker from its first trial): '
           f'{one_steady:.0f} vs {two_steady:.0f} -> {two_steady / one_steady:.2f}x '
           f'(goal >= 1.8x on 2 cores)')
+    print(f'   the machine\'s own ceiling, two in-process KissICP loops vs one on the same '
+          f'frames: {machine_ceiling(seq):.2f}x')
 
 
 if __name__ == '__main__':
