@@ -16,6 +16,7 @@ also shows, per study, the trial another aggregate would have chosen from the sa
 
 import argparse
 import json
+import math
 import subprocess
 import sys
 import time
@@ -80,6 +81,8 @@ def run_study(out: Path, cfg: dict, workers: int, run_missing: bool = True) -> d
                   '--workers', str(workers))
         (run / 'wall_s.txt').write_text(f'{time.monotonic() - start:.0f}\n')
     summary = json.loads((run / 'summary.json').read_text())
+    summary['rows'] = [[name, split, *(math.nan if v is None else v for v in values)]
+                       for name, split, *values in summary['rows']]  # None: the run failed
     summary['wall_s'] = float((run / 'wall_s.txt').read_text())
     return summary
 

@@ -136,6 +136,10 @@ def write_report(out: Path, study: optuna.Study) -> Path:
              '<h2>Baseline vs tuned (Table I/II layout)</h2>',
              _markdown_table_to_html(summary_table([tuple(r) for r in summary['rows']],
                                                    summary['unit']))]
+    if summary.get('failures'):
+        parts.append('<h2>Failed runs of the final evaluation</h2><ul>' + ''.join(
+            f'<li>{html.escape(run)}: {html.escape(reason)}</li>'
+            for run, reason in summary['failures'].items()) + '</ul>')
     if reasons:
         parts.append('<h2>Pruned and failed trials</h2><ul>' + ''.join(
             f'<li>{n} x {html.escape(r or "unknown")}</li>' for r, n in reasons.items())

@@ -47,44 +47,61 @@ def write_trials_csv(path: Path, study: optuna.Study) -> None:
     os.replace(tmp, path)
 
 
-def _change(base: float, best: float) -> str:
-    return f'{100.0 * (best - base) / base:+.1f} %' if base else 'n/a'
+Row = tuple[str, str, float | None, float | None]  # sequence, split, baseline, tuned (None: FAIL)
 
 
-def summary_table(rows: Sequence[tuple[str, str, float, float]], unit: str) -> str:
-    """Markdown table in the layout of the paper's Table I/II."""
+def _number(value: float | None) -> str:
+    return 'FAIL' if value is None else f'{value:.4f}'
+
+
+def _change(base: float | None, best: float | None) -> str:
+    if base is None or best is None or not base:
+        return 'n/a'
+    return f'{100.0 * (best - base) / base:+.1f} %'
+
+
+def _mean(values: list[float | None]) -> float | None:
+    return None if None in values else sum(values) / len(values)
+
+
+def summary_table(rows: Sequence[Row], unit: str) -> str:
+    """Markdown table in the layout of the paper's Table I/II; FAIL where a run failed."""
     lines = [f'| sequence | split | baseline [{unit}] | tuned [{unit}] | change |',
              '|---|---|---:|---:|---:|']
     for name, split, base, best in rows:
-        lines.append(f'| {name} | {split} | {base:.4f} | {best:.4f} | {_change(base, best)} |')
+        lines.append(f'| {name} | {split} | {_number(base)} | {_number(best)} | '
+                     f'{_change(base, best)} |')
     for split in ('train', 'test'):
         sel = [(b, t) for _, s, b, t in rows if s == split]
         if sel:
-            base = sum(b for b, _ in sel) / len(sel)
-            best = sum(t for _, t in sel) / len(sel)
-            lines.append(f'| **mean** | {split} | {base:.4f} | {best:.4f} | '
+            base, best = _mean([b for b, _ in sel]), _mean([t for _, t in sel])
+            lines.append(f'| **mean** | {split} | {_number(base)} | {_number(best)} | '
                          f'{_change(base, best)} |')
     return '\n'.join(lines) + '\n'
 
 
 def write_summary_json(out: Path, study_name: str, metric: str, unit: str,
-                       rows: Sequence[tuple[str, str, float, float]]) -> None:
-    """What ``lidartune report`` needs besides the study: names, units, the table rows."""
+                       rows: Sequence[Row], failures: Mapping[str, str]) -> None:
+    """What ``lidartune report`` needs besides the study: names, units, the table rows, and
+    why a run of the final evaluation failed (its row holds null)."""
     _atomic_write(out / 'summary.json', json.dumps(
-        {'study': study_name, 'metric': metric, 'unit': unit, 'rows': [list(r) for r in rows]},
-        indent=1))
+        {'study': study_name, 'metric': metric, 'unit': unit, 'rows': [list(r) for r in rows],
+         'failures': dict(failures)}, indent=1))
 
 
 def write_summary(out: Path, study: optuna.Study, best: optuna.trial.FrozenTrial, metric: str,
-                  unit: str, rows: Sequence[tuple[str, str, float, float]]) -> str:
+                  unit: str, rows: Sequence[Row], failures: Mapping[str, str]) -> str:
     counts = {s.name: 0 for s in optuna.trial.TrialState}
     for t in study.get_trials(deepcopy=False):
         counts[t.state.name] += 1
+    failed = ''.join(f'- {run}: {reason}\n' for run, reason in failures.items())
     text = (f'# lidartune study `{study.study_name}`\n\n'
             f'Objective: {metric} [{unit}], lower is better. Trials: '
             + ', '.join(f'{n} {k.lower()}' for k, n in counts.items() if n) + '.\n\n'
             f'Best: trial {best.number}, value {best.values[0]:.4f}.\n\n'
-            + summary_table(rows, unit) + _pareto(study))
+            + summary_table(rows, unit)
+            + (f'\nFailed runs of the final evaluation:\n\n{failed}' if failed else '')
+            + _pareto(study))
     _atomic_write(out / 'summary.md', text)
     return text
 

@@ -202,8 +202,15 @@ class Tuner:
 
     # -- outputs ------------------------------------------------------------------------
     def evaluate_split(self, values: dict[str, Any], sequences: list[Sequence],
-                       ) -> list[SequenceScore]:
-        return [self.evaluator.score(seq, values) for seq in sequences]
+                       ) -> list[SequenceScore | LidartuneError]:
+        """Each sequence's score with ``values``, or what ended its run (diverged, ...)."""
+        results: list[SequenceScore | LidartuneError] = []
+        for seq in sequences:
+            try:
+                results.append(self.evaluator.score(seq, values))
+            except LidartuneError as err:
+                results.append(err)
+        return results
 
     def finish(self) -> str | None:
         """Write best_params.yaml, trials.csv, summary.md and trajectories; return the table."""
@@ -216,26 +223,36 @@ class Tuner:
         best = dict(chosen.params)
         report.write_best_params(self.out / 'best_params.yaml', self.evaluator.target.name,
                                  {**self.cfg.fixed, **best})
-        rows = []
+        rows, failures = [], {}
         for split, seqs in (('train', self.data.train_raw), ('test', self.data.test)):
             if not seqs:
                 continue
-            base_scores = self.evaluate_split(self.baseline, seqs)
-            best_scores = self.evaluate_split(best, seqs)
-            report.write_trajectories(self.out, 'baseline', base_scores)
-            report.write_trajectories(self.out, 'best', best_scores)
-            rows += [(b.name, split, b.value, t.value) for b, t in zip(base_scores, best_scores)]
+            scores = {'baseline': self.evaluate_split(self.baseline, seqs),
+                      'best': self.evaluate_split(best, seqs)}
+            for label, results in scores.items():
+                report.write_trajectories(self.out, label, [r for r in results
+                                                            if isinstance(r, SequenceScore)])
+                for seq, result in zip(seqs, results):
+                    if not isinstance(result, SequenceScore):
+                        LOG.warning('%s with the %s parameters: %s', seq.name, label, result)
+                        failures[f'{seq.name} ({label})'] = str(result)
+            rows += [(seq.name, split, _value(b), _value(t))
+                     for seq, b, t in zip(seqs, scores['baseline'], scores['best'])]
         unit = {'kitti': '%', 'drift': 'm+rad'}.get(self.cfg.objective.metric, 'm')
         (self.out / 'trajectories').mkdir(exist_ok=True)
         for seq in [*self.data.train_raw, *self.data.test]:
             if seq.gt is not None:
                 write_tum(self.out / 'trajectories' / f'{seq.name}_gt.tum', seq.gt)
         report.write_summary_json(self.out, self.study_name, self.cfg.objective.metric, unit,
-                                  rows)
+                                  rows, failures)
         table = report.write_summary(self.out, self.study, chosen, self.cfg.objective.metric,
-                                     unit, rows)
+                                     unit, rows, failures)
         write_report(self.out, self.study)
         return table
+
+
+def _value(result: SequenceScore | LidartuneError) -> float | None:
+    return result.value if isinstance(result, SequenceScore) else None
 
 
 def _duration(seconds: float) -> str:

@@ -34,7 +34,7 @@ def study_out(tmp_path, small_seq):
     drift[:, 1, 3] += np.linspace(0, 1, len(gt))
     for label, poses in (('gt', gt.poses), ('baseline', drift), ('best', gt.poses)):
         write_tum(folder / f'small_test_{label}.tum', Trajectory(gt.stamps_ns, poses))
-    write_summary_json(tmp_path, 'r', 'kitti', '%', [('small_test', 'test', 1.2, 0.8)])
+    write_summary_json(tmp_path, 'r', 'kitti', '%', [('small_test', 'test', 1.2, 0.8)], {})
     return tmp_path, study
 
 

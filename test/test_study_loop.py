@@ -4,6 +4,7 @@ Pruning stops a trial's replay early, Wilcoxon gets a shuffled order per trial, 
 aggregates, multi-objective Pareto fronts and the scan-rate constraint.
 """
 
+import json
 from types import SimpleNamespace
 
 import numpy as np
@@ -113,3 +114,31 @@ def test_scan_rate_constraint_marks_slow_trials_infeasible(tmp_path):
     for trial in tuner.study.trials:
         violation = trial.user_attrs['scan_rate_violation']
         assert (violation <= 0) == (trial.params['x'] <= 2.5)
+
+
+def test_a_failed_final_evaluation_is_reported_not_fatal(tmp_path):
+    """The best set may diverge on a test sequence it never saw: FAIL in the table, reason."""
+    from lidartune_ros.errors import ReplayError
+    tuner, evaluator = _tuner(tmp_path, n_trials=6)
+    tuner.run(6)
+    best_x = tuner.study.best_trial.params['x']
+    unseen = SimpleNamespace(name='unseen', offset=0.0, gt=None)
+    tuner.data = Data(tuner.data.train, tuner.data.train_raw, [unseen])
+    score = evaluator.score
+
+    def diverges_on_unseen(seq, values):
+        if seq.name == 'unseen' and values['x'] == best_x:
+            raise ReplayError('diverged: jump of 30.0 m between two scans')
+        return score(seq, values)
+
+    evaluator.score = diverges_on_unseen
+    text = tuner.finish()
+    assert '| unseen | test | 1.0000 | FAIL | n/a |' in text
+    assert '| **mean** | test | 1.0000 | FAIL | n/a |' in text
+    assert 'unseen (best): diverged: jump of 30.0 m' in text
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert summary['rows'][-1] == ['unseen', 'test', 1.0, None]
+    assert summary['failures'] == {'unseen (best)': 'diverged: jump of 30.0 m between two scans'}
+    assert 'diverged: jump of 30.0 m' in (tmp_path / 'report.html').read_text()
+    assert (tmp_path / 'trajectories' / 'unseen_baseline.tum').exists()
+    assert not (tmp_path / 'trajectories' / 'unseen_best.tum').exists()
