@@ -174,6 +174,9 @@ def main() -> None:
         print(f'   instant trials, {n_trials}: study throughput {1e3 * wall / n_trials:.1f} ms '
               f'per trial; wall x workers / trials {1e3 * wall * workers / n_trials:.1f} ms '
               f'(8 busy processes and the server on {os.cpu_count()} cores)')
+    _, gaps = storage_overhead(urls['postgresql'], 1, n_trials // 4)
+    print(f'A. for comparison, one PostgreSQL worker alone: median '
+          f'{1e3 * statistics.median(gaps):.1f} ms between two instant trials')
     _, gaps = storage_overhead(urls['postgresql'], workers, n_trials // 2, 'tpe', work_s=1.0)
     print(f'A. for comparison, PostgreSQL with TPE (constant liar) sampling: median '
           f'{1e3 * statistics.median(gaps):.1f} ms between two trials of 1 s')
