@@ -1,6 +1,6 @@
 """Issue 8: storage overhead per trial with 8 workers, and 2 workers vs 1 on real odometry.
 
-    python benchmarks/workers.py [--skip-odometry]
+    python benchmarks/workers.py [--skip-odometry] [--skip-storage] [--trials 16]
 
 A. 8 worker processes sharing one study through ``run_shared`` (the tuner's own loop: stale
    check, lock, count, ask, heartbeat, tell) with the random sampler, so that only the storage
@@ -152,11 +152,8 @@ def machine_ceiling(seq, repeats: int = 3) -> float:
     return statistics.median(2 * wall(1) / wall(2) for _ in range(repeats))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument('--skip-odometry', action='store_true')
-    args = parser.parse_args()
-    tmp = Path(tempfile.mkdtemp())
+def storage_figures(tmp: Path) -> None:
+    """Part A: every storage's time per trial with 8 workers, and its throughput limit."""
     urls = {'sqlite (file lock)': f'sqlite:///{tmp / "bench.db"}',
             'journal file': f'journal:///{tmp / "bench.log"}', 'postgresql': POSTGRES}
     n_trials, workers = 320, 8
@@ -180,6 +177,17 @@ def main() -> None:
     _, gaps = storage_overhead(urls['postgresql'], workers, n_trials // 2, 'tpe', work_s=1.0)
     print(f'A. for comparison, PostgreSQL with TPE (constant liar) sampling: median '
           f'{1e3 * statistics.median(gaps):.1f} ms between two trials of 1 s')
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument('--skip-odometry', action='store_true')
+    parser.add_argument('--skip-storage', action='store_true')
+    parser.add_argument('--trials', type=int, default=16, help='trials of each run of B')
+    args = parser.parse_args()
+    tmp = Path(tempfile.mkdtemp())
+    if not args.skip_storage:
+        storage_figures(tmp)
     if args.skip_odometry:
         return
     from lidartune_ros.bag import write_sequence
@@ -189,7 +197,8 @@ def main() -> None:
     # the README demo's training sequence
     seq = simulate('vlp16', 'urban', 80, seed=11)
     bag = write_sequence(tmp / 'bag', seq)
-    (one, one_steady), (two, two_steady) = (trials_per_hour(n, bag, tmp) for n in (1, 2))
+    (one, one_steady), (two, two_steady) = (trials_per_hour(n, bag, tmp, args.trials)
+                                              for n in (1, 2))
     print(f'B. trials/hour, first start to last end: 1 worker {one:.0f}, 2 workers {two:.0f} '
           f'-> {two / one:.2f}x; steady state (each worker from its first trial): '
           f'{one_steady:.0f} vs {two_steady:.0f} -> {two_steady / one_steady:.2f}x '
