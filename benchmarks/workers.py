@@ -11,7 +11,7 @@ A. 8 worker processes sharing one study through ``run_shared`` (the tuner's own 
    storage: wall time / trials is the study's throughput limit. SQLite (file lock),
    JournalFileBackend, PostgreSQL.
 B. ``lidartune tune`` on the README demo's training sequence with 1 and 2 workers (each node on
-   one ICP thread), the same 16 parameter sets enqueued for both: trials per hour from the
+   one ICP thread), the same parameter sets enqueued for both: trials per hour from the
    trials' own start/end times, over the whole run and per worker from its first trial on
    (what an overnight run sees); beside it, what two bare KissICP processes get from the
    two cores.
@@ -109,7 +109,7 @@ def trials_per_hour(workers: int, bag: Path, tmp: Path, n_trials: int = 16) -> t
     url = f'sqlite:///{out / "study.db"}'
     study = open_study(url, name, _study_config(name, 'random'))
     for k in range(n_trials):  # the same voxel sizes in the same order for every run
-        study.enqueue_trial({'mapping.voxel_size': 0.8 + 0.7 * ((k * 7) % n_trials) / n_trials})
+        study.enqueue_trial({'mapping.voxel_size': 0.8 + 0.7 * k / n_trials})
     exe = str(Path(sys.executable).parent / 'lidartune')
     subprocess.run([exe, 'tune', str(config), '--out', str(out)], check=True,
                    capture_output=True)
