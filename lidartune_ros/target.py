@@ -24,6 +24,9 @@ from lidartune_ros.config import TargetConfig
 from lidartune_ros.errors import NodeError
 
 PR_SET_PDEATHSIG = 1
+# How long a new participant may take to discover a node already on its domain: measured
+# 0.01-1 s on an idle 2-core machine, up to 3 s under load (one periodic announcement late).
+DISCOVERY_S = 5.0
 TYPE_NAMES = {ParameterType.PARAMETER_BOOL: 'bool', ParameterType.PARAMETER_INTEGER: 'integer',
               ParameterType.PARAMETER_DOUBLE: 'double', ParameterType.PARAMETER_STRING: 'string'}
 
@@ -160,7 +163,8 @@ class Target:
         if self.process is not None and self.process.alive():
             return
         if self.process is None:
-            patience = 1.0 if self.cfg.command else self.cfg.startup_timeout_s
+            patience = (min(DISCOVERY_S, self.cfg.startup_timeout_s) if self.cfg.command
+                        else self.cfg.startup_timeout_s)
             if self.params.wait_for_services(timeout_sec=patience) and self._answers():
                 if not self.cfg.command:
                     return

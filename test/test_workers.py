@@ -62,13 +62,16 @@ def _load(config: Path, storage: str) -> optuna.Study:
 
 
 def test_three_workers_share_one_study_exactly(tmp_path, small_bag, storage):
-    config, out = _config(tmp_path, small_bag, 12, 3), tmp_path / 'out'
+    # Workers join ~10 s after the main process (their own discovery check and node start-up),
+    # when it has run about 12 trials of this small sequence: leave them some.
+    n_trials = 24
+    config, out = _config(tmp_path, small_bag, n_trials, 3), tmp_path / 'out'
     proc = _tune(config, out, storage)
     log, _ = proc.communicate(timeout=600)
     assert proc.returncode == 0, log[-3000:]
     study = _load(config, storage)
     numbers = [t.number for t in study.trials]
-    assert sorted(numbers) == list(range(12))
+    assert sorted(numbers) == list(range(n_trials))
     assert all(t.state == COMPLETE for t in study.trials)
     baselines = [t for t in study.trials if t.user_attrs.get('baseline')]
     assert len(baselines) == 1 and baselines[0].number == 0
