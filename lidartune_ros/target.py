@@ -25,7 +25,7 @@ from lidartune_ros.errors import NodeError
 
 PR_SET_PDEATHSIG = 1
 # How long a new participant may take to discover a node already on its domain: measured
-# 0.01-1 s on an idle 2-core machine, up to 3 s under load (one periodic announcement late).
+# 0.01-1 s on an idle 2-core machine, up to 3 s with both cores busy.
 DISCOVERY_S = 5.0
 TYPE_NAMES = {ParameterType.PARAMETER_BOOL: 'bool', ParameterType.PARAMETER_INTEGER: 'integer',
               ParameterType.PARAMETER_DOUBLE: 'double', ParameterType.PARAMETER_STRING: 'string'}
