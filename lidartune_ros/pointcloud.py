@@ -86,6 +86,27 @@ def time_field(points: np.ndarray) -> str | None:
     return next((n for n in TIME_FIELDS if n in names), None)
 
 
+def point_times(points: np.ndarray) -> tuple[np.ndarray, str]:
+    """Per-point times for deskew, or an empty array and why the cloud has none usable.
+
+    Usable means one finite value per point with a span above zero: a missing, constant or
+    NaN time field would make a deskewing pipeline divide by a zero span (KISS-ICP aborts).
+    An empty array is the pipelines' own "no timestamps" path (registration without deskew).
+    """
+    name = time_field(points)
+    if name is None:
+        return np.zeros(0), 'the cloud has no per-point time field'
+    times = points[name]
+    if times.ndim != 1:
+        return np.zeros(0), f'time field {name!r} has more than one value per point'
+    times = times.astype(np.float64)
+    if not np.isfinite(times).all():
+        return np.zeros(0), f'time field {name!r} has NaN or inf values'
+    if len(times) == 0 or times.max() <= times.min():
+        return np.zeros(0), f'time field {name!r} spans no time (all values equal)'
+    return times, ''
+
+
 def with_xyz(points: np.ndarray, positions: np.ndarray) -> np.ndarray:
     """Copy of ``points`` with x, y, z replaced by ``positions`` (N x 3; other fields kept)."""
     out = points.copy()

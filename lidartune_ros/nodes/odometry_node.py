@@ -2,7 +2,8 @@
 
 Every tunable parameter has a ranged ParameterDescriptor; ``set_parameters`` validates, and new
 values take effect at the next ``~/reset`` (std_srvs/Trigger), which rebuilds the pipeline and
-clears the map. Deskew uses the per-point time field when the cloud has one.
+clears the map. Deskew uses the per-point time field when the cloud has a usable one;
+without (no field, constant, NaN) scans are registered without deskew, with one warning.
 """
 
 import sys
@@ -10,7 +11,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
 import rclpy
 import rclpy.executors
 from nav_msgs.msg import Odometry
@@ -89,6 +89,7 @@ class OdometryNode(Node):
         self.create_subscription(PointCloud2, 'pointcloud_topic', self._on_cloud, qos)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._odometry = self._build()
+        self._warned_no_times = False
 
     def _values(self) -> dict:
         return {name: self.get_parameter(name).value for name in self._tunables}
@@ -117,11 +118,11 @@ class OdometryNode(Node):
         except SequenceError as err:
             self.get_logger().error(f'dropping cloud: {err}')
             return
-        xyz = pointcloud.xyz(points)
-        t_name = pointcloud.time_field(points)
-        stamps = (points[t_name].astype(np.float64) if t_name
-                  else np.zeros(len(xyz)))
-        self._odometry.register_frame(xyz, stamps)
+        stamps, unusable = pointcloud.point_times(points)
+        if unusable and not self._warned_no_times:
+            self.get_logger().warning(f'{unusable}: registering without deskew')
+            self._warned_no_times = True
+        self._odometry.register_frame(pointcloud.xyz(points), stamps)
         child = self.get_parameter('base_frame').value or msg.header.frame_id
         self._odom_pub.publish(to_odometry_msg(
             self._odometry.last_pose, msg.header.stamp,
