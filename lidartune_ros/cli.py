@@ -36,7 +36,8 @@ def _path_length(seq) -> float:
 def _import_kitti(args: argparse.Namespace) -> int:
     from lidartune_ros.bag import write_sequence
     from lidartune_ros.kitti import read_kitti_sequence
-    seq = read_kitti_sequence(Path(args.seq_dir), Path(args.poses) if args.poses else None)
+    seq = read_kitti_sequence(Path(args.seq_dir), Path(args.poses) if args.poses else None,
+                              timestamps=args.timestamps)
     write_sequence(args.out, seq, storage=args.storage)
     LOG.info('wrote %s: %d scans', args.out, len(seq))
     return 0
@@ -188,6 +189,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('seq_dir')
     p.add_argument('out')
     p.add_argument('--poses', help='KITTI poses file (camera frame)')
+    p.add_argument('--timestamps', choices=['none', 'azimuth'], default='none',
+                   help='per-point time: none (the scans as shipped; nodes register them '
+                        'without deskew) or azimuth (t from each point\'s azimuth over the '
+                        '0.1 s HDL-64E sweep, so data.deskew can be tuned)')
     p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
     p.set_defaults(func=_import_kitti)
 

@@ -39,7 +39,7 @@ def scan(scanner: Scanner, world: World, path: PlanarPath, end_s: float,
     n_cols = scanner.n_columns
     rel_t = (np.arange(1, n_cols + 1) / n_cols - 1.0) * scanner.period_s
     poses = sensor_poses(path, world, end_s + rel_t)
-    local_az = 2 * np.pi * np.arange(n_cols) / n_cols
+    local_az = scanner.azimuths()
     world_az = local_az + np.arctan2(poses[:, 1, 0], poses[:, 0, 0])
     tan_el = np.tan(np.radians(scanner.elevations_deg))
     centre = poses[n_cols // 2, :2, 3]
