@@ -33,6 +33,7 @@ class StudyConfig:
     sampler: SamplerConfig = field(default_factory=SamplerConfig)
     pruner: str = 'none'            # none | median | wilcoxon
     workers: int = 1
+    max_consecutive_fails: int = 5  # stop after this many FAILs in a row alike, 0 = never
 
 
 @dataclass(frozen=True)
@@ -211,6 +212,9 @@ def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
     check_space(cfg.parameters)
     if cfg.study.n_trials < 1:
         raise ConfigError(f'study.n_trials: must be >= 1, got {cfg.study.n_trials}')
+    if cfg.study.max_consecutive_fails < 0:
+        raise ConfigError(f'study.max_consecutive_fails: must be >= 0 (0 = never stop), '
+                          f'got {cfg.study.max_consecutive_fails}')
     if cfg.study.workers < 1:
         raise ConfigError(f'study.workers: must be >= 1, got {cfg.study.workers}')
     if cfg.replay.window < 1:

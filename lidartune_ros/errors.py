@@ -23,3 +23,7 @@ class NodeError(LidartuneError):
 
 class ReplayError(LidartuneError):
     """Replaying scans into the node failed (timeout, node died, divergence)."""
+
+
+class StudyError(LidartuneError):
+    """The study cannot go on: its baseline fails, or every trial fails the same way."""

@@ -106,8 +106,14 @@ class Evaluator:
     def score(self, seq: Sequence, values: Mapping[str, Any]) -> SequenceScore:
         """Fresh node state with ``values``, replay ``seq``, score it."""
         start = time.monotonic()
-        self.prepare(values)
-        played = self.replay(seq)
+        try:
+            self.prepare(values)
+            played = self.replay(seq)
+        except (NodeError, ReplayError) as err:
+            note = self.target.death_note()
+            if not note:
+                raise
+            raise type(err)(f'{err}{note}') from None
         if played.n_missing > self.cfg.replay.max_missing_fraction * len(seq):
             raise ReplayError(f'{seq.name}: {played.n_missing} of {len(seq)} scans got no '
                               f'odometry (replay.max_missing_fraction = '

@@ -18,6 +18,8 @@ from lidartune_ros.trajectory import Trajectory
 QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                  reliability=ReliabilityPolicy.RELIABLE)
 MAX_CONSECUTIVE_TIMEOUTS = 3
+CLOUD_TYPE, ODOMETRY_TYPE = 'sensor_msgs/msg/PointCloud2', 'nav_msgs/msg/Odometry'
+GRAPH_TOPICS = ('/parameter_events', '/rosout')  # every node has these
 
 
 @dataclass(frozen=True)
@@ -33,8 +35,8 @@ class LockstepPlayer:
     """Publishes on ``input_topic`` and listens on ``odom_topic`` through ``node``."""
 
     def __init__(self, node: Node, input_topic: str, odom_topic: str,
-                 scan_timeout_s: float = 5.0) -> None:
-        self.node, self.scan_timeout_s = node, scan_timeout_s
+                 scan_timeout_s: float = 5.0, target_node: str = '') -> None:
+        self.node, self.scan_timeout_s, self.target_node = node, scan_timeout_s, target_node
         self.pub = node.create_publisher(PointCloud2, input_topic, QOS)
         self.sub = node.create_subscription(Odometry, odom_topic, self._on_odom, QOS)
         self._received: dict[int, np.ndarray] = {}
@@ -57,7 +59,27 @@ class LockstepPlayer:
         if not self._spin_until(lambda: self.pub.get_subscription_count() > 0
                                 and self.sub.get_publisher_count() > 0, timeout_s):
             raise ReplayError(f'node does not connect to {self.pub.topic_name} -> '
-                              f'{self.sub.topic_name} within {timeout_s:g} s')
+                              f'{self.sub.topic_name} within {timeout_s:g} s'
+                              + self._graph_hint())
+
+    def _graph_hint(self) -> str:
+        """What the target node subscribes to and publishes instead, and the fix (the graph)."""
+        if not self.target_node:
+            return ''
+        namespace, _, name = self.target_node.rpartition('/')
+        try:
+            subs = self.node.get_subscriber_names_and_types_by_node(name, namespace or '/')
+            pubs = self.node.get_publisher_names_and_types_by_node(name, namespace or '/')
+        except Exception:  # noqa: BLE001 - rclpy's NodeNameNonExistentError
+            return f': {self.target_node} is not on the ROS graph'
+        hints = []
+        if self.pub.get_subscription_count() == 0:
+            hints.append(_topic_hint('subscribes to', subs, CLOUD_TYPE, self.pub.topic_name,
+                                     namespace, 'target.input_topic'))
+        if self.sub.get_publisher_count() == 0:
+            hints.append(_topic_hint('publishes', pubs, ODOMETRY_TYPE, self.sub.topic_name,
+                                     namespace, 'target.odom_topic'))
+        return ': ' + '; '.join(hints) if hints else ''
 
     def play_rate(self, seq: Sequence, messages: list[PointCloud2], rate: float = 1.0,
                   alive: Callable[[], bool] = lambda: True) -> ReplayResult:
@@ -117,6 +139,21 @@ class LockstepPlayer:
         stamps = np.array(sorted(s for s in self._received if s in wanted), dtype=np.int64)
         poses = np.array([self._received[s] for s in stamps]).reshape(-1, 4, 4)
         return ReplayResult(Trajectory(stamps, poses), missing, np.array(times))
+
+
+def _topic_hint(verb: str, topics: list[tuple[str, list[str]]], msgtype: str, ours: str,
+               namespace: str, key: str) -> str:
+    """``the node subscribes to /x: remap it (-r x:=/points) or set target.input_topic``."""
+    fitting = [topic for topic, types in topics if msgtype in types]
+    if fitting:
+        relative = fitting[0].removeprefix(namespace + '/').lstrip('/')
+        return (f'the node {verb} {", ".join(fitting)}: remap it (-r {relative}:={ours}) '
+                f'or set {key}: {fitting[0]}')
+    same_name = [', '.join(types) for topic, types in topics if topic == ours]
+    if same_name:
+        return f'the node {verb} {ours} as {same_name[0]}, not {msgtype}'
+    listed = ', '.join(t for t, _ in topics if t not in GRAPH_TOPICS) or 'nothing else'
+    return f'the node {verb} no {msgtype} topic (only {listed})'
 
 
 def cloud_messages(seq: Sequence) -> list[PointCloud2]:

@@ -16,7 +16,7 @@ from lidartune_ros import report
 from lidartune_ros.augment import augmented_copies
 from lidartune_ros.bag import GroundTruthSource, read_sequence
 from lidartune_ros.config import TunerConfig
-from lidartune_ros.errors import ConfigError, LidartuneError
+from lidartune_ros.errors import ConfigError, LidartuneError, StudyError
 from lidartune_ros.html_report import write_report
 from lidartune_ros.objective import Evaluator, SequenceScore, aggregate
 from lidartune_ros.sequence import Sequence
@@ -28,6 +28,7 @@ from lidartune_ros.space import (
     space_yaml,
     suggest,
 )
+from lidartune_ros.stop_rules import why_stop
 from lidartune_ros.storage import open_study
 from lidartune_ros.trajectory import write_tum
 from lidartune_ros.workers import TrialGate, counted_trials, heartbeat, run_shared, worker_id
@@ -183,7 +184,13 @@ class Tuner:
             if not self.study.get_trials(deepcopy=False):  # trial 0: the node's own values
                 self.study.enqueue_trial(self.baseline, user_attrs={'baseline': True})
         with sigterm_as_interrupt():
-            run_shared(self.study, gate, n_trials, self._run_trial, self.control.hold)
+            run_shared(self.study, gate, n_trials, self._run_trial, self.control.hold,
+                       self._check)
+
+    def _check(self, trials: list[optuna.trial.FrozenTrial]) -> None:
+        reason = why_stop(trials, self.cfg.study.max_consecutive_fails)
+        if reason:
+            raise StudyError(reason)
 
     def _run_trial(self, trial: optuna.Trial) -> None:
         """One trial, told to the study as COMPLETE, PRUNED or FAIL (never a penalty)."""

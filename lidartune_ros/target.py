@@ -2,6 +2,7 @@
 
 import ctypes
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -27,6 +28,7 @@ PR_SET_PDEATHSIG = 1
 # How long a new participant may take to discover a node already on its domain: measured
 # 0.01-1 s on an idle 2-core machine, up to 3 s with both cores busy.
 DISCOVERY_S = 5.0
+ERROR_WORDS = re.compile(r'error|fail|exception|abort|fatal|segmentation', re.IGNORECASE)
 TYPE_NAMES = {ParameterType.PARAMETER_BOOL: 'bool', ParameterType.PARAMETER_INTEGER: 'integer',
               ParameterType.PARAMETER_DOUBLE: 'double', ParameterType.PARAMETER_STRING: 'string'}
 
@@ -78,13 +80,29 @@ class NodeProcess:
         exe = find_executable(command[0])
         if exe is None:
             raise NodeError(f'target.command: {command[0]!r} not found on PATH')
+        self.log_path = log_path
         self._log = open(log_path, 'ab') if log_path else subprocess.DEVNULL
+        self._log_start = self._log.tell() if log_path else 0  # this run's part of the log
         self.proc = subprocess.Popen([exe, *command[1:]], env=dict(env), stdin=subprocess.DEVNULL,
                                      stdout=self._log, stderr=subprocess.STDOUT,
                                      start_new_session=True, preexec_fn=_die_with_parent)
 
     def alive(self) -> bool:
         return self.proc.poll() is None
+
+    def last_words(self) -> str:
+        """The last error line this run wrote to its log (else its last line), or ''."""
+        if self.log_path is None:
+            return ''
+        try:
+            with open(self.log_path, 'rb') as log:
+                log.seek(self._log_start)
+                lines = [' '.join(line.split()) for line in
+                         log.read().decode(errors='replace').splitlines() if line.strip()]
+        except OSError:
+            return ''
+        errors = [line for line in lines if ERROR_WORDS.search(line)]
+        return (errors or lines or [''])[-1][:300]
 
     def stop(self, timeout_s: float = 5.0) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
@@ -132,6 +150,13 @@ class Target:
 
     def alive(self) -> bool:
         return self.process is None or self.process.alive()
+
+    def death_note(self) -> str:
+        """`` (see node.log: its last error line)`` when the node we started has died."""
+        if self.process is None or self.process.alive():
+            return ''
+        words = self.process.last_words()
+        return f' (see {self.process.log_path}' + (f': {words})' if words else ')')
 
     def wait_ready(self, timeout_s: float) -> None:
         deadline = time.monotonic() + timeout_s

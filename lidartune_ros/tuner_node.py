@@ -19,7 +19,7 @@ from std_srvs.srv import Trigger
 
 from lidartune_ros import report
 from lidartune_ros.config import TunerConfig, load_config
-from lidartune_ros.errors import ConfigError
+from lidartune_ros.errors import ConfigError, StudyError
 from lidartune_ros.objective import Evaluator
 from lidartune_ros.replay import LockstepPlayer
 from lidartune_ros.rosenv import apply_ros_environment, ros_environment
@@ -144,21 +144,26 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
         else:
             target.ensure_live()
         player = LockstepPlayer(node, cfg.target.input_topic, cfg.target.odom_topic,
-                                cfg.replay.scan_timeout_s)
+                                cfg.replay.scan_timeout_s, target_node=target.name)
         node.target_name = target.name
         tuner = Tuner(cfg, Evaluator(cfg, target, player), data, out, storage, cfg.study.name,
                       control=node)
         pool = [] if node.setting('pool_worker') else spawn_workers(
             cfg.study.workers, worker_argv(node, cfg, storage, out), out)
-        interrupted = False
+        interrupted, finished = False, False
         try:
             tuner.run(cfg.study.n_trials)
+            finished = True
         except KeyboardInterrupt:
             interrupted = True
             LOG.warning('interrupted: the running trial is marked FAIL; writing outputs')
+        except StudyError:
+            if not node.setting('pool_worker'):
+                report.write_trials_csv(out / 'trials.csv', tuner.study)
+            raise
         finally:
             for proc in pool:  # the workers stop by themselves once n_trials is reached
-                if interrupted:
+                if not finished:
                     proc.send_signal(signal.SIGINT)
                 proc.wait()
         if node.setting('pool_worker'):

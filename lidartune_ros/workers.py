@@ -102,8 +102,12 @@ def counted_trials(trials: list[optuna.trial.FrozenTrial]) -> int:
 
 def run_shared(study: optuna.Study, gate: TrialGate, n_trials: int,
                run_trial: Callable[[optuna.Trial], None],
-               hold: Callable[[], bool] = lambda: False) -> None:
+               hold: Callable[[], bool] = lambda: False,
+               check: Callable[[list[optuna.trial.FrozenTrial]], None] = lambda trials: None,
+               ) -> None:
     """Ask and run trials until the study holds ``n_trials`` (with every other worker).
+
+    ``check`` sees the trials (every worker's) before each ask and raises to stop the study.
 
     Stale trials of dead workers are failed (and re-queued by the storage's callback) on
     the way, checked once per heartbeat interval; ``hold`` blocks while paused and says when
@@ -120,6 +124,7 @@ def run_shared(study: optuna.Study, gate: TrialGate, n_trials: int,
                 checked = time.monotonic()
             with gate():
                 trials = study.get_trials(deepcopy=False)
+                check(trials)
                 open_trials = [t for t in trials if t.state in (WAITING, RUNNING)]
                 full = counted_trials(trials) >= n_trials
                 if full and not open_trials:

@@ -131,3 +131,15 @@ def test_a_node_of_another_tuner_is_not_shared(tmp_path, small_bag, ros_node):
         assert other.alive()
     finally:
         other.stop()
+
+
+def test_a_node_that_does_not_connect_is_told_what_to_remap(tmp_path, small_bag):
+    unmapped = ['lidartune', 'kiss-icp-node', '--ros-args', '-p',
+                'registration.max_num_threads:=1']  # listens on /pointcloud_topic
+    config = _config(tmp_path, small_bag, target={'command': unmapped},
+                     replay={'scan_timeout_s': 3.0})
+    result = cli('tune', str(config), '--out', str(tmp_path / 'out'))
+    _fails_cleanly(result, 'node does not connect to /points',
+                   'the node subscribes to /pointcloud_topic: remap it '
+                   '(-r pointcloud_topic:=/points) or set target.input_topic: /pointcloud_topic')
+    assert 'publishes' not in result.stderr.splitlines()[-1]  # its odometry topic is right

@@ -122,10 +122,11 @@ def test_node_that_rejects_a_value_fails_the_trial_with_its_reason(tmp_path, sma
     tuner = _start_tuner(config, out)
     log, _ = tuner.communicate(timeout=300)
     study = _study(out)
-    assert len(study.trials) == 2
-    assert all(t.state == optuna.trial.TrialState.FAIL for t in study.trials)
-    assert all('min_range must be below' in t.user_attrs['fail_reason'] for t in study.trials)
-    assert tuner.returncode == 0, log[-2000:]
+    assert [t.state for t in study.trials] == [optuna.trial.TrialState.FAIL]  # the baseline
+    assert 'min_range must be below' in study.trials[0].user_attrs['fail_reason']
+    assert tuner.returncode == 2, log[-2000:]  # a failing baseline stops the study
+    assert log.strip().splitlines()[-1].startswith('lidartune: error: the baseline (trial 0')
+    assert (out / 'trials.csv').read_text().count('FAIL') == 1
 
 
 def test_node_command_never_goes_through_a_shell(tmp_path):
@@ -208,11 +209,12 @@ def test_diverging_odometry_fails_the_trial_with_the_reason(tmp_path, small_bag)
     data['replay'] = {'max_step_m': 0.05}  # the car moves ~0.8 m a scan: every step "jumps"
     config.write_text(yaml.safe_dump(data))
     out = tmp_path / 'out'
-    log, _ = _start_tuner(config, out).communicate(timeout=300)
+    tuner = _start_tuner(config, out)
+    log, _ = tuner.communicate(timeout=300)
     study = _study(out)
-    assert [t.state for t in study.trials] == [optuna.trial.TrialState.FAIL] * 2, log[-2000:]
-    assert all(t.user_attrs['fail_reason'].startswith('diverged: jump of')
-               for t in study.trials)
+    assert [t.state for t in study.trials] == [optuna.trial.TrialState.FAIL], log[-2000:]
+    assert study.trials[0].user_attrs['fail_reason'].startswith('diverged: jump of')
+    assert tuner.returncode == 2 and 'diverged: jump of' in log.strip().splitlines()[-1]
 
 
 def test_non_finite_pose_is_divergence():
@@ -225,3 +227,39 @@ def test_non_finite_pose_is_divergence():
     poses[3, 1, 3] = np.nan
     with pytest.raises(ReplayError, match='non-finite pose'):
         check_diverged(Trajectory(np.arange(5) * 100_000_000, poses), max_step_m=1.0)
+
+
+DYING_NODE = """
+import os, sys
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import PointCloud2
+from std_srvs.srv import Trigger
+rclpy.init(args=sys.argv)
+node = rclpy.create_node('kiss_icp_node')
+node.declare_parameter('mapping.voxel_size', 1.0, ParameterDescriptor(
+    floating_point_range=[FloatingPointRange(from_value=0.1, to_value=5.0)]))
+node.create_service(Trigger, '~/reset', lambda req, res: setattr(res, 'success', True) or res)
+node.create_publisher(Odometry, 'kiss/odometry', 10)
+def die(_msg):
+    print('SOPHUS_ENSURE failed: SO3::exp failed! omega: -nan', flush=True)
+    os.abort()
+node.create_subscription(PointCloud2, 'pointcloud_topic', die, 10)
+rclpy.spin(node)
+"""
+
+
+def test_a_baseline_whose_node_dies_stops_the_study_naming_the_node_log(tmp_path, small_bag):
+    script = tmp_path / 'dying_node.py'
+    script.write_text(DYING_NODE)
+    config = _config(tmp_path, small_bag, 4, command=[
+        sys.executable, str(script), '--ros-args', '-r', 'pointcloud_topic:=/points'])
+    out = tmp_path / 'out'
+    tuner = _start_tuner(config, out)
+    log, _ = tuner.communicate(timeout=300)
+    last = log.strip().splitlines()[-1]
+    assert tuner.returncode == 2, log[-2000:]
+    assert last.startswith('lidartune: error: the baseline (trial 0') and 'node died' in last
+    assert f'(see {out / "node.log"}: SOPHUS_ENSURE failed: SO3::exp failed!' in last
+    assert len(_study(out).trials) == 1  # not every trial run into the same failure
