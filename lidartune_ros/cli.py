@@ -90,7 +90,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         lengths = [float(v) for v in args.lengths.split(',')] if args.lengths else None
         options = {'lengths': lengths} if lengths else {}
         if args.metric in ('rpe', 'ape'):
-            options = {'align': args.align, 'correct_scale': args.correct_scale}
+            options = {'align': 'sim3' if args.correct_scale else args.align or '',
+                       'delta': args.delta, 'delta_unit': args.delta_unit}
         result = evaluate(args.metric, gt, est, max_diff_ns=int(args.max_diff_ms * 1e6),
                           **options)
     if args.json:
@@ -227,8 +228,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--gt-times')
     p.add_argument('--est-times')
     p.add_argument('--max-diff-ms', type=float, default=1.0)
-    p.add_argument('--align', action='store_true', help='rpe/ape: SE(3) Umeyama alignment')
-    p.add_argument('--correct-scale', action='store_true', help='rpe/ape: Sim(3) alignment')
+    p.add_argument('--align', nargs='?', const='se3', choices=['none', 'origin', 'se3', 'sim3'],
+                   help='rpe/ape: align the estimate first: none, origin (first poses equal; '
+                        'the APE default), se3 or sim3 (Umeyama); --align alone: se3')
+    p.add_argument('--correct-scale', action='store_true', help='rpe/ape: --align sim3')
+    p.add_argument('--delta', type=float, default=1.0, help='rpe: poses this far apart')
+    p.add_argument('--delta-unit', choices=['frames', 'm'], default='frames')
     p.set_defaults(func=_evaluate)
 
     p = sub.add_parser('tune', help='tune an odometry node (see README: config)')

@@ -7,7 +7,7 @@ import dataclasses
 import re
 import types
 import typing
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +15,7 @@ import yaml
 
 from lidartune_ros.augment import AugmentConfig
 from lidartune_ros.errors import ConfigError
-from lidartune_ros.metrics import KITTI_LENGTHS
+from lidartune_ros.metrics import ALIGNMENTS, DELTA_UNITS, KITTI_LENGTHS
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,9 @@ class ObjectiveConfig:
     aggregate: str = 'mean'         # mean | max | mean+k*std (k from objective.k, or mean+2*std)
     k: float = 1.0
     max_diff_ms: float = 1.0        # stamp association tolerance
+    align: str = ''                 # none | origin | se3 | sim3 (''= ape: origin, rpe: none)
+    delta: float = 1.0              # rpe: poses this far apart ...
+    delta_unit: str = 'frames'      # ... in frames | m
     multi_objective: bool = False   # minimise (error, processing time per scan): Pareto front
     min_scans_per_s: float = 0.0    # constraint: the node must keep up with this rate, 0 = off
 
@@ -125,7 +128,8 @@ CHOICES = {'study.sampler.type': ('tpe', 'random'), 'target.mode': ('live', 'res
            'data.ground_truth.format': ('tum', 'kitti'),
            'objective.metric': ('kitti', 'rpe', 'ape', 'drift'),
            'study.pruner': ('none', 'median', 'wilcoxon'),
-           'replay.mode': ('lockstep', 'rate')}
+           'replay.mode': ('lockstep', 'rate'), 'objective.align': ALIGNMENTS,
+           'objective.delta_unit': DELTA_UNITS}
 PARAM_TYPES = ('float', 'int', 'bool', 'categorical')
 AGGREGATE = re.compile(r'mean|max|gmean|mean\+(k|\d+(\.\d*)?)\*std')
 
@@ -204,6 +208,18 @@ def check_space(parameters: dict[str, ParamSpec]) -> None:
             raise ConfigError(f'{key}.choices: categorical parameters need choices')
 
 
+def _checked_objective(obj: ObjectiveConfig) -> ObjectiveConfig:
+    """The objective with its alignment resolved (APE: origin, else none), checked."""
+    if obj.metric in ('kitti', 'drift') and obj.align not in ('', 'none'):
+        raise ConfigError(f'objective.align: {obj.metric} scores relative motion, alignment '
+                          f'does not apply (use rpe or ape, or align: none)')
+    if obj.delta <= 0 or obj.delta_unit == 'frames' and obj.delta != int(obj.delta):
+        raise ConfigError(f'objective.delta: must be > 0 (a whole number of frames with '
+                          f'delta_unit: frames), got {obj.delta:g}')
+    default = 'origin' if obj.metric == 'ape' else 'none'
+    return replace(obj, align=obj.align or default)
+
+
 def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
     if isinstance(data, dict) and data.get('parameters') == 'auto':
         data = {k: v for k, v in data.items() if k != 'parameters'}
@@ -226,6 +242,7 @@ def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
     if not AGGREGATE.fullmatch(cfg.objective.aggregate):
         raise ConfigError(f'objective.aggregate: must be mean, max, gmean or mean+k*std '
                           f'(k a number), got {cfg.objective.aggregate!r}')
+    cfg = replace(cfg, objective=_checked_objective(cfg.objective))
     if cfg.objective.multi_objective and cfg.study.pruner != 'none':
         raise ConfigError('study.pruner: Optuna cannot prune multi-objective studies; '
                           'set study.pruner: none or objective.multi_objective: false')

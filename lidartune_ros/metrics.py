@@ -16,6 +16,8 @@ from lidartune_ros.trajectory import Trajectory, associate
 
 KITTI_LENGTHS = (100, 200, 300, 400, 500, 600, 700, 800)
 KITTI_STEP = 10
+ALIGNMENTS = ('none', 'origin', 'se3', 'sim3')
+DELTA_UNITS = ('frames', 'm')
 
 
 class Metric(str, enum.Enum):
@@ -131,22 +133,37 @@ def _evo(traj: Trajectory):
 
 
 def evo_error(metric: Metric, gt: Trajectory, est: Trajectory, *, delta: float = 1.0,
-              delta_unit: str = 'frames', align: bool = False, correct_scale: bool = False,
+              delta_unit: str = 'frames', align: str = '',
               max_diff_ns: int = 1_000_000) -> MetricResult:
-    """RPE or APE translation RMSE [m] through evo."""
+    """RPE or APE translation RMSE [m] through evo, after aligning ``est`` to ``gt``.
+
+    ``align``: ``none``; ``origin`` (the first poses made equal, what an odometry starting
+    at identity needs for APE); ``se3`` / ``sim3`` (Umeyama over the whole trajectory, sim3
+    with scale); '' is the metric's default: origin for APE, none for RPE. RPE compares
+    poses ``delta`` frames or metres apart.
+    """
     from evo.core import geometry
     from evo.core import metrics as evo_metrics
+    align = align or ('origin' if metric is Metric.APE else 'none')
+    if align not in ALIGNMENTS:
+        raise MetricError(f'align must be one of {", ".join(ALIGNMENTS)}, got {align!r}')
     gt_m, est_m, assoc = _matched(gt, est, max_diff_ns)
     ref, traj = _evo(gt_m), _evo(est_m)
-    if align or correct_scale:
-        traj = copy.deepcopy(traj)
+    if align != 'none':
+        traj = copy.deepcopy(traj)  # evo aligns in place
         try:
-            traj.align(ref, correct_scale=correct_scale)
+            if align == 'origin':
+                traj.align_origin(ref)
+            else:
+                traj.align(ref, correct_scale=align == 'sim3')
         except geometry.GeometryException as err:
-            raise MetricError(f'{metric.value}: cannot align: {err}') from None
+            raise MetricError(f'{metric.value}: cannot align ({align}): {err}') from None
     relation = evo_metrics.PoseRelation.translation_part
     if metric is Metric.RPE:
+        if delta_unit not in DELTA_UNITS:
+            raise MetricError(f'delta_unit must be frames or m, got {delta_unit!r}')
         unit = {'frames': evo_metrics.Unit.frames, 'm': evo_metrics.Unit.meters}[delta_unit]
+        delta = int(delta) if delta_unit == 'frames' else delta
         calc = evo_metrics.RPE(relation, delta=delta, delta_unit=unit, all_pairs=False)
     else:
         calc = evo_metrics.APE(relation)

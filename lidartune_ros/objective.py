@@ -65,8 +65,9 @@ def score_trajectory(cfg: TunerConfig, seq: Sequence, est: Trajectory) -> Metric
         return loop_drift(pointcloud.xyz(seq.clouds[0]), pointcloud.xyz(seq.clouds[-1]), est)
     if seq.gt is None:
         raise MetricError(f'{seq.name}: no ground truth to score against')
-    return evaluate(obj.metric, seq.gt, est, lengths=obj.lengths,
-                    max_diff_ns=int(obj.max_diff_ms * 1e6))
+    options = ({'align': obj.align, 'delta': obj.delta, 'delta_unit': obj.delta_unit}
+               if obj.metric in ('rpe', 'ape') else {'lengths': obj.lengths})
+    return evaluate(obj.metric, seq.gt, est, max_diff_ns=int(obj.max_diff_ms * 1e6), **options)
 
 
 class Evaluator:

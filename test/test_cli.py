@@ -5,7 +5,7 @@ import shutil
 
 import pytest
 
-from lidartune_ros.trajectory import write_tum
+from lidartune_ros.trajectory import Trajectory, write_tum
 
 from conftest import cli
 
@@ -43,6 +43,26 @@ def test_evaluate_from_bag_topic(small_bag):
                  '--est-topic', '/ground_truth', '--metric', 'rpe')
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith('rpe: 0.0000 m')
+
+
+def test_evaluate_alignment_and_delta_flags(tmp_path, small_seq):
+    lifted = small_seq.gt.poses.copy()
+    lifted[:, 2, 3] += 1.73
+    write_tum(tmp_path / 'gt.tum', Trajectory(small_seq.stamps_ns, lifted))
+    write_tum(tmp_path / 'est.tum', small_seq.gt.relative_to_first())  # starts at identity
+
+    def ape(*flags: str) -> float:
+        result = cli('evaluate', '--gt', str(tmp_path / 'gt.tum'), '--est',
+                     str(tmp_path / 'est.tum'), '--metric', 'ape', '--json', *flags)
+        assert result.returncode == 0, result.stderr
+        return json.loads(result.stdout)['value']
+
+    assert ape() == pytest.approx(0.0, abs=1e-6)  # origin, the APE default
+    assert ape('--align') == pytest.approx(0.0, abs=1e-6)  # bare --align: se3, as before
+    assert ape('--align', 'none') > 1.0
+    result = cli('evaluate', '--gt', str(tmp_path / 'gt.tum'), '--est', str(tmp_path / 'gt.tum'),
+                 '--metric', 'rpe', '--delta', '5', '--delta-unit', 'm')
+    assert result.returncode == 0 and result.stdout.startswith('rpe: 0.0000 m'), result.stderr
 
 
 def test_augment_writes_named_copies_and_carries_topics(tmp_path, small_bag):

@@ -45,6 +45,12 @@ def test_paper_augmentation_defaults_from_copies_alone():
     (_with(replay={'scan_timeout_s': 'x'}), 'replay.scan_timeout_s: expected a number'),
     ({'data': {}}, 'data.train'),
     (_with(augmentation={'copies': -2}), 'augmentation.copies'),
+    (_with(objective={'align': 'umeyama'}), 'objective.align: must be one of'),
+    (_with(objective={'metric': 'kitti', 'align': 'se3'}), 'objective.align: kitti scores'),
+    (_with(objective={'metric': 'rpe', 'delta': 2.5}), 'objective.delta: must be > 0'),
+    (_with(objective={'metric': 'rpe', 'delta': 0, 'delta_unit': 'm'}), 'objective.delta'),
+    (_with(objective={'delta_unit': 'km'}), 'objective.delta_unit: must be one of'),
+    (_with(study={'max_consecutive_fails': -1}), 'study.max_consecutive_fails'),
 ])
 def test_errors_name_the_key(data, key):
     with pytest.raises(ConfigError, match=key.replace('.', r'\.')):
@@ -56,3 +62,11 @@ def test_yaml_syntax_error_names_file_and_line(tmp_path):
     path.write_text('study:\n  name: [unclosed\n')
     with pytest.raises(ConfigError, match=r'bad\.yaml: line \d+ YAML syntax error'):
         load_config(path)
+
+
+def test_alignment_defaults_per_metric():
+    align = {m: parse_config(_with(objective={'metric': m})).objective.align
+             for m in ('ape', 'rpe', 'kitti')}
+    assert align == {'ape': 'origin', 'rpe': 'none', 'kitti': 'none'}
+    assert parse_config(_with(objective={'metric': 'ape', 'align': 'sim3'})).objective.align \
+        == 'sim3'

@@ -91,9 +91,45 @@ def test_ape_alignment_removes_a_rigid_offset():
     offset[:3, :3] = Rotation.from_euler('z', 0.3).as_matrix()
     offset[:3, 3] = [5, -2, 1]
     est = Trajectory(gt.stamps_ns, offset @ gt.poses)
-    assert evaluate('ape', gt, est).value > 1.0
-    assert evaluate('ape', gt, est, align=True).value == pytest.approx(0.0, abs=1e-6)
+    assert evaluate('ape', gt, est, align='none').value > 1.0
+    for align in ('', 'origin', 'se3', 'sim3'):
+        assert evaluate('ape', gt, est, align=align).value == pytest.approx(0.0, abs=1e-6)
     assert evaluate('rpe', gt, est).value == pytest.approx(0.0, abs=1e-6)
+
+
+def test_perfect_odometry_scores_zero_ape_when_the_ground_truth_starts_elsewhere():
+    gt = _drive(n=200).relative_to_first()
+    lifted = gt.poses.copy()
+    lifted[:, 2, 3] += 1.73  # the sensor's height: ground truth starts at z = 1.73 m
+    gt = Trajectory(gt.stamps_ns, lifted)
+    odometry = gt.relative_to_first()  # starts at identity, as a node's does
+    assert evaluate('ape', gt, odometry).value == pytest.approx(0.0, abs=1e-9)
+    assert evaluate('ape', gt, odometry, align='none').value == pytest.approx(1.73, abs=1e-6)
+
+
+def test_origin_alignment_keeps_the_drift_that_umeyama_spreads():
+    gt = _drive(n=400)
+    drifted = gt.poses.copy()
+    drifted[:, 1, 3] += np.linspace(0.0, 4.0, len(gt))  # 4 m of lateral drift by the end
+    est = Trajectory(gt.stamps_ns, drifted)
+    origin = evaluate('ape', gt, est, align='origin').value
+    assert origin == pytest.approx(np.sqrt(np.mean(np.linspace(0, 4, len(gt)) ** 2)), rel=1e-6)
+    assert evaluate('ape', gt, est, align='se3').value < 0.8 * origin
+
+
+def test_rpe_delta_in_frames_and_metres():
+    gt = _drive(n=400, step=0.5)
+    noisy = gt.poses.copy()
+    noisy[:, 0, 3] += np.random.default_rng(0).normal(0.0, 0.05, len(gt))
+    est = Trajectory(gt.stamps_ns, noisy)
+    one = evaluate('rpe', gt, est)
+    assert one.n_matched == len(gt)
+    assert evaluate('rpe', gt, est, delta=10).value == pytest.approx(one.value, rel=0.3)
+    by_metres = evaluate('rpe', gt, est, delta=5.0, delta_unit='m')
+    by_frames = evaluate('rpe', gt, est, delta=10)  # 0.5 m a frame: the same pairs
+    assert by_metres.value == pytest.approx(by_frames.value, rel=0.05)
+    with pytest.raises(MetricError, match='align must be one of'):
+        evaluate('ape', gt, est, align='umeyama')
 
 
 def test_missing_and_unmatched_poses_are_counted():
