@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation
 from lidartune_ros import pointcloud
 from lidartune_ros.errors import SequenceError
 from lidartune_ros.sequence import Sequence, gt_at_scans
+from lidartune_ros.tf_tree import TfTree
 from lidartune_ros.trajectory import Trajectory, read_kitti, read_tum
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -26,14 +27,26 @@ POSE_TYPES = (ODOMETRY_TYPE, 'geometry_msgs/msg/PoseStamped',
 STORAGES = {'sqlite3': StoragePlugin.SQLITE3, 'mcap': StoragePlugin.MCAP}
 
 
+TF_TYPE = 'tf2_msgs/msg/TFMessage'
+TF_TOPICS = {'/tf': False, '/tf_static': True}  # topic: is static
+
+
 @dataclass(frozen=True)
 class GroundTruthSource:
-    """Where ground truth comes from: a bag topic, or a file (``tum`` or ``kitti``)."""
+    """Where ground truth comes from: a bag topic, /tf, or a file (``tum`` or ``kitti``).
+
+    Ground truth of a body other than the LiDAR is moved onto it by ``lidar_to_body``
+    (body <- lidar, 4x4), or by body <- lidar read from /tf_static (``lidar_to_body_tf``).
+    """
 
     topic: str | None = None
     file: Path | None = None
     format: str = 'tum'
     times: Path | None = None  # KITTI times.txt
+    tf: tuple[str, str] | None = None  # (parent, child) looked up in /tf and /tf_static
+    lidar_to_body: np.ndarray | None = None
+    lidar_to_body_tf: bool = False
+    body_frame: str = ''  # lidar_to_body_tf: default the ground truth's child frame
 
 
 def stamp_ns(header: Any) -> int:
@@ -42,8 +55,7 @@ def stamp_ns(header: Any) -> int:
 
 def _pose_matrix(pose: Any) -> np.ndarray:
     out = np.eye(4)
-    q = pose.orientation
-    out[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
+    out[:3, :3] = _rotation(pose.orientation, 'ground-truth pose')
     out[:3, 3] = pose.position.x, pose.position.y, pose.position.z
     return out
 
@@ -104,16 +116,59 @@ def read_sequence(path: Path | str, cloud_topic: str = '/points',
             bad = int(np.argmax(np.diff(stamps_ns) <= 0)) + 1
             raise SequenceError(f'{path}: scan stamps on {cloud_topic!r} are not increasing '
                                 f'at scan {bad}')
-        gt = None
-        if ground_truth is not None and ground_truth.topic:
-            gt = _read_gt_topic(reader, path, ground_truth.topic)
+        gt = None if ground_truth is None else _read_gt(reader, path, ground_truth, frame_id)
     finally:
         reader.close()
-    if ground_truth is not None and ground_truth.file:
-        gt = read_gt_file(ground_truth)
     if gt is not None:
         gt = gt_at_scans(f'{path}', gt, stamps_ns)
     return Sequence(name, stamps_ns, tuple(clouds), frame_id, gt)
+
+
+def _read_gt(reader: AnyReader, path: Path, source: GroundTruthSource,
+             lidar_frame: str) -> Trajectory | None:
+    """The ground truth of ``source`` in the LiDAR frame (file, then /tf, then a topic)."""
+    body = source.body_frame
+    if source.file:
+        gt = read_gt_file(source)
+    elif source.tf:
+        gt = read_tf_tree(reader, path).lookup(*source.tf)
+        body = body or source.tf[1]
+    elif source.topic:
+        gt, child = _read_gt_topic(reader, path, source.topic)
+        body = body or child
+    else:
+        return None
+    mount = source.lidar_to_body
+    if source.lidar_to_body_tf:
+        if not body:
+            raise SequenceError(f'{path}: ground_truth.lidar_to_body: which frame is the body? '
+                                f'set ground_truth.lidar_to_body.body_frame')
+        mount = read_tf_tree(reader, path).lookup(body, lidar_frame, static_only=True).poses[0]
+    return gt if mount is None else Trajectory(gt.stamps_ns, gt.poses @ mount)
+
+
+def read_tf_tree(reader: AnyReader, path: Path) -> TfTree:
+    """Every transform on /tf and /tf_static of the bag."""
+    tree = TfTree()
+    conns = [c for c in reader.connections if c.topic in TF_TOPICS and c.msgtype == TF_TYPE]
+    if not conns:
+        raise SequenceError(f'{path}: no /tf or /tf_static ({TF_TYPE}) in the bag')
+    for conn, _, raw in reader.messages(connections=conns):
+        for tf in reader.deserialize(raw, conn.msgtype).transforms:
+            pose = np.eye(4)
+            q, t = tf.transform.rotation, tf.transform.translation
+            pose[:3, :3] = _rotation(q, f'{path}: {conn.topic} {tf.child_frame_id}')
+            pose[:3, 3] = t.x, t.y, t.z
+            tree.add(tf.header.frame_id, tf.child_frame_id, stamp_ns(tf.header), pose,
+                     TF_TOPICS[conn.topic])
+    return tree
+
+
+def _rotation(q: Any, where: str) -> np.ndarray:
+    quat = np.array([q.x, q.y, q.z, q.w], dtype=np.float64)
+    if not np.isfinite(quat).all() or np.linalg.norm(quat) < 1e-6:
+        raise SequenceError(f'{where}: invalid quaternion {quat.tolist()}')
+    return Rotation.from_quat(quat).as_matrix()
 
 
 def read_gt_file(source: GroundTruthSource) -> Trajectory:
@@ -126,24 +181,32 @@ def read_gt_file(source: GroundTruthSource) -> Trajectory:
 
 
 def read_trajectory(path: Path | str, topic: str) -> Trajectory:
-    """Read poses (Odometry or PoseStamped) on ``topic`` of a bag as a trajectory."""
+    """Read poses (Odometry or PoseStamped) on ``topic`` of a bag as a trajectory.
+
+    ``/tf:PARENT.CHILD`` (evo's form) looks ``PARENT <- CHILD`` up in /tf and /tf_static.
+    """
     path = Path(path)
     reader = _open(path)
     try:
-        return _read_gt_topic(reader, path, topic)
+        if topic.startswith('/tf:'):
+            parent, _, child = topic[len('/tf:'):].partition('.')
+            return read_tf_tree(reader, path).lookup(parent, child)
+        return _read_gt_topic(reader, path, topic)[0]
     finally:
         reader.close()
 
 
-def _read_gt_topic(reader: AnyReader, path: Path, topic: str) -> Trajectory:
-    stamps, poses = [], []
+def _read_gt_topic(reader: AnyReader, path: Path, topic: str) -> tuple[Trajectory, str]:
+    """The poses on ``topic`` and their child frame ('' for PoseStamped)."""
+    stamps, poses, child = [], [], ''
     for msg in _messages(reader, path, _connections(reader, path, topic, POSE_TYPES)):
         pose = msg.pose.pose if hasattr(msg.pose, 'pose') else msg.pose
         stamps.append(stamp_ns(msg.header))
         poses.append(_pose_matrix(pose))
+        child = getattr(msg, 'child_frame_id', '') or child
     if not poses:
         raise SequenceError(f'{path}: ground-truth topic {topic!r} has no messages')
-    return Trajectory(np.array(stamps, dtype=np.int64), np.array(poses))
+    return Trajectory(np.array(stamps, dtype=np.int64), np.array(poses)), child
 
 
 def cloud_message(points: np.ndarray, stamp: int, frame_id: str, msgs: Any) -> Any:

@@ -58,11 +58,31 @@ class ParamSpec:
 
 
 @dataclass(frozen=True)
+class TfConfig:
+    """Ground truth as the transform ``parent <- child`` in the bag's /tf (and /tf_static)."""
+
+    parent: str = 'map'
+    child: str = 'base_link'
+
+
+@dataclass(frozen=True)
+class LidarToBodyConfig:
+    """body <- lidar: fixed (URDF-style ``xyz`` [m], ``rpy`` [rad]) or read from /tf_static."""
+
+    xyz: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    tf_static: bool = False
+    body_frame: str = ''            # tf_static: default the ground truth's child frame
+
+
+@dataclass(frozen=True)
 class GroundTruthConfig:
     topic: str = '/ground_truth'
     file: str = ''
     format: str = 'tum'             # tum | kitti
     times: str = ''
+    tf: TfConfig | None = None      # instead of topic: {parent: map, child: base_link}
+    lidar_to_body: LidarToBodyConfig | None = None  # ground truth of the body, not the LiDAR
 
 
 @dataclass(frozen=True)
@@ -243,6 +263,9 @@ def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
         raise ConfigError(f'objective.aggregate: must be mean, max, gmean or mean+k*std '
                           f'(k a number), got {cfg.objective.aggregate!r}')
     cfg = replace(cfg, objective=_checked_objective(cfg.objective))
+    mount = cfg.data.ground_truth.lidar_to_body
+    if mount is not None and (len(mount.xyz) != 3 or len(mount.rpy) != 3):
+        raise ConfigError('data.ground_truth.lidar_to_body: xyz and rpy need 3 numbers each')
     if cfg.objective.multi_objective and cfg.study.pruner != 'none':
         raise ConfigError('study.pruner: Optuna cannot prune multi-objective studies; '
                           'set study.pruner: none or objective.multi_objective: false')

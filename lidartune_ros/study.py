@@ -11,6 +11,7 @@ from typing import Any, Protocol
 import numpy as np
 import optuna
 import yaml
+from scipy.spatial.transform import Rotation
 
 from lidartune_ros import report
 from lidartune_ros.augment import augmented_copies
@@ -45,11 +46,7 @@ class Data:
 
 def load_data(cfg: TunerConfig) -> Data:
     """Read every sequence of the config and make the augmented copies."""
-    gt_cfg = cfg.data.ground_truth
-    source = None if cfg.objective.metric == 'drift' else GroundTruthSource(
-        topic=None if gt_cfg.file else gt_cfg.topic,
-        file=cfg.resolve(gt_cfg.file) if gt_cfg.file else None, format=gt_cfg.format,
-        times=cfg.resolve(gt_cfg.times) if gt_cfg.times else None)
+    source = None if cfg.objective.metric == 'drift' else ground_truth_source(cfg)
 
     def read(paths: list[str]) -> list[Sequence]:
         return [read_sequence(cfg.resolve(p), cfg.data.cloud_topic, source) for p in paths]
@@ -62,6 +59,24 @@ def load_data(cfg: TunerConfig) -> Data:
     for seq in train_raw:
         train += augmented_copies(seq, cfg.augmentation)
     return Data(train, train_raw, test)
+
+
+def ground_truth_source(cfg: TunerConfig) -> GroundTruthSource:
+    """Where the config's ground truth comes from, paths resolved, the mounting as 4x4."""
+    gt = cfg.data.ground_truth
+    mount = gt.lidar_to_body
+    matrix = None
+    if mount is not None and not mount.tf_static:
+        matrix = np.eye(4)
+        matrix[:3, :3] = Rotation.from_euler('xyz', mount.rpy).as_matrix()  # URDF rpy
+        matrix[:3, 3] = mount.xyz
+    return GroundTruthSource(
+        topic=None if gt.file or gt.tf else gt.topic,
+        file=cfg.resolve(gt.file) if gt.file else None, format=gt.format,
+        times=cfg.resolve(gt.times) if gt.times else None,
+        tf=(gt.tf.parent, gt.tf.child) if gt.tf and not gt.file else None,
+        lidar_to_body=matrix, lidar_to_body_tf=mount is not None and mount.tf_static,
+        body_frame=mount.body_frame if mount is not None else '')
 
 
 @contextmanager

@@ -130,3 +130,64 @@ def test_ground_truth_not_covering_the_scans(tmp_path, small_seq):
 def test_refuses_to_overwrite(small_bag, small_seq):
     with pytest.raises(SequenceError, match='already exists'):
         write_sequence(small_bag, small_seq)
+
+
+def _tf(parent: str, child: str, stamp: int, pose: np.ndarray):
+    from scipy.spatial.transform import Rotation
+    m = ROSBAGS_MSGS
+    qx, qy, qz, qw = Rotation.from_matrix(pose[:3, :3]).as_quat()
+    sec, nsec = divmod(int(stamp), 1_000_000_000)
+    return m.TransformStamped(
+        header=m.Header(stamp=m.Time(sec=sec, nanosec=nsec), frame_id=parent),
+        child_frame_id=child, transform=m.Transform(
+            translation=m.Vector3(x=pose[0, 3], y=pose[1, 3], z=pose[2, 3]),
+            rotation=m.Quaternion(x=qx, y=qy, z=qz, w=qw)))
+
+
+def _bag_with_tf(path, seq, mount: np.ndarray, odom_in_map: np.ndarray):
+    """/points in frame velodyne; /tf map->odom (3 samples), odom->base_link (every scan);
+    /tf_static base_link->velodyne = ``mount``; the truth is ``seq.gt`` (map <- velodyne)."""
+    tf_type = 'tf2_msgs/msg/TFMessage'
+    message = TYPESTORE.types[tf_type]
+    lidar = replace(seq, gt=None, frame_id='velodyne')
+    extra = path.with_name(path.name + '_tf')
+    body = seq.gt.poses @ np.linalg.inv(mount)
+    with Writer(extra, version=9) as writer:
+        tf = writer.add_connection('/tf', tf_type, typestore=TYPESTORE)
+        static = writer.add_connection('/tf_static', tf_type, typestore=TYPESTORE)
+        writer.write(static, 1, TYPESTORE.serialize_cdr(
+            message(transforms=[_tf('base_link', 'velodyne', 0, mount)]), tf_type))
+        for i, stamp in enumerate(seq.stamps_ns):
+            tfs = [_tf('odom', 'base_link', stamp, np.linalg.inv(odom_in_map) @ body[i])]
+            if i % 10 == 0:
+                tfs.append(_tf('/map', 'odom', stamp, odom_in_map))  # ROS 1 style: leading /
+            writer.write(tf, int(stamp), TYPESTORE.serialize_cdr(message(transforms=tfs),
+                                                                 tf_type))
+    return write_sequence(path, lidar, carry_from=extra), body
+
+
+def test_ground_truth_from_tf_moved_onto_the_lidar(tmp_path, small_seq):
+    from scipy.spatial.transform import Rotation
+
+    from lidartune_ros.config import parse_config
+    from lidartune_ros.study import ground_truth_source
+    mount = np.eye(4)
+    mount[:3, :3] = Rotation.from_euler('xyz', [0.0, 0.05, 0.1]).as_matrix()
+    mount[:3, 3] = [1.2, 0.0, 1.5]
+    odom_in_map = np.eye(4)
+    odom_in_map[:3, 3] = [3.0, -1.0, 0.0]
+    bag, body = _bag_with_tf(tmp_path / 'tf', small_seq, mount, odom_in_map)
+    np.testing.assert_allclose(read_trajectory(bag, '/tf:map.base_link').poses, body,
+                               atol=1e-6)  # evo's form
+    np.testing.assert_allclose(read_trajectory(bag, '/tf:base_link.map').poses,
+                               np.linalg.inv(body), atol=1e-6)  # the path walked backwards
+    for mounting in ({'tf_static': True}, {'xyz': [1.2, 0.0, 1.5], 'rpy': [0.0, 0.05, 0.1]}):
+        cfg = parse_config({'data': {'train': [str(bag)], 'ground_truth': {
+            'tf': {'parent': 'map', 'child': 'base_link'}, 'lidar_to_body': mounting}}})
+        seq = read_sequence(bag, ground_truth=ground_truth_source(cfg))
+        assert seq.frame_id == 'velodyne'
+        np.testing.assert_allclose(seq.gt.poses, small_seq.gt.poses, atol=1e-6)
+    without = read_sequence(bag, ground_truth=GroundTruthSource(tf=('map', 'base_link')))
+    assert np.abs(without.gt.positions - small_seq.gt.positions).max() > 1.0
+    with pytest.raises(SequenceError, match="no transform from 'map' to 'base_footprint'"):
+        read_sequence(bag, ground_truth=GroundTruthSource(tf=('map', 'base_footprint')))
