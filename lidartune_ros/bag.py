@@ -47,6 +47,7 @@ class GroundTruthSource:
     lidar_to_body: np.ndarray | None = None
     lidar_to_body_tf: bool = False
     body_frame: str = ''  # lidar_to_body_tf: default the ground truth's child frame
+    optional: bool = False  # a bag without the topic has no ground truth (drift)
 
 
 def stamp_ns(header: Any) -> int:
@@ -133,6 +134,8 @@ def _read_gt(reader: AnyReader, path: Path, source: GroundTruthSource,
     elif source.tf:
         gt = read_tf_tree(reader, path).lookup(*source.tf)
         body = body or source.tf[1]
+    elif source.optional and not any(c.topic == source.topic for c in reader.connections):
+        return None
     elif source.topic:
         gt, child = _read_gt_topic(reader, path, source.topic)
         body = body or child

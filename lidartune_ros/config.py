@@ -103,6 +103,8 @@ class ObjectiveConfig:
     align: str = ''                 # none | origin | se3 | sim3 (''= ape: origin, rpe: none)
     delta: float = 1.0              # rpe: poses this far apart ...
     delta_unit: str = 'frames'      # ... in frames | m
+    loop_min_overlap: float = 0.5   # drift: the last scan must overlap the first this much
+    loop_max_gap_m: float = 5.0     # drift: ... and end this close to it (with ground truth)
     multi_objective: bool = False   # minimise (error, processing time per scan): Pareto front
     min_scans_per_s: float = 0.0    # constraint: the node must keep up with this rate, 0 = off
 

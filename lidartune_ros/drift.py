@@ -1,11 +1,14 @@
 """Loop drift without ground truth: for sequences that end where they began.
 
 The last scan is registered to the first (small_gicp's GICP); the drift is the difference
-between that end-to-start pose and the odometry's own (the paper's real-world test).
+between that end-to-start pose and the odometry's own (the paper's real-world test). That
+only means something for a loop: ``loop_overlap`` measures how much of the last scan's
+structure (the points 0.5 m above the ground) lies on the first's once registered.
 """
 
 import numpy as np
 import small_gicp
+from scipy.spatial import cKDTree
 
 from lidartune_ros.errors import MetricError
 from lidartune_ros.metrics import MetricResult, rotation_angle
@@ -24,6 +27,35 @@ def register(source: np.ndarray, target: np.ndarray, initial_guess: np.ndarray) 
             raise MetricError('drift: registering the last scan to the first did not converge')
         pose = result.T_target_source
     return pose
+
+
+def _structure(points: np.ndarray, resolution: float = 0.25) -> np.ndarray:
+    """Points 0.5 m above the ground (the scan's 5th z percentile), voxel-downsampled.
+
+    The ground is left out because any two patches of flat ground overlap.
+    """
+    above = points[points[:, 2] > np.percentile(points[:, 2], 5) + 0.5]
+    return np.asarray(small_gicp.voxelgrid_sampling(above, resolution).points())[:, :3]
+
+
+def loop_overlap(first_scan: np.ndarray, last_scan: np.ndarray, within_m: float = 0.3) -> float:
+    """Fraction of the last scan's structure within ``within_m`` of the first's, registered.
+
+    Measured on simulated VLP-16 / HDL-64 drives: 0.57-0.97 for scans up to 4 m apart,
+    0.04-0.39 from 12 m on (urban, forest, highway); 0 when registration fails. A
+    self-similar scene (a corridor) overlaps wherever the scans are.
+    """
+    if len(first_scan) < 100 or len(last_scan) < 100:
+        return 0.0
+    try:
+        pose = register(last_scan, first_scan, np.eye(4))
+    except MetricError:
+        return 0.0
+    source, target = _structure(last_scan), _structure(first_scan)
+    if not len(source) or not len(target):
+        return 0.0
+    distance, _ = cKDTree(target).query(source @ pose[:3, :3].T + pose[:3, 3])
+    return float(np.mean(distance < within_m))
 
 
 def loop_drift(first_scan: np.ndarray, last_scan: np.ndarray, est: Trajectory) -> MetricResult:

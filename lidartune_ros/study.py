@@ -13,11 +13,12 @@ import optuna
 import yaml
 from scipy.spatial.transform import Rotation
 
-from lidartune_ros import report
+from lidartune_ros import pointcloud, report
 from lidartune_ros.augment import augmented_copies
 from lidartune_ros.bag import GroundTruthSource, read_sequence
 from lidartune_ros.config import TunerConfig
-from lidartune_ros.errors import ConfigError, LidartuneError, StudyError
+from lidartune_ros.drift import loop_overlap
+from lidartune_ros.errors import ConfigError, LidartuneError, SequenceError, StudyError
 from lidartune_ros.html_report import write_report
 from lidartune_ros.objective import Evaluator, SequenceScore, aggregate
 from lidartune_ros.sequence import Sequence
@@ -46,7 +47,9 @@ class Data:
 
 def load_data(cfg: TunerConfig) -> Data:
     """Read every sequence of the config and make the augmented copies."""
-    source = None if cfg.objective.metric == 'drift' else ground_truth_source(cfg)
+    source = ground_truth_source(cfg)
+    if cfg.objective.metric == 'drift':  # needs none, but checks the loop with it
+        source = replace(source, optional=True)
 
     def read(paths: list[str]) -> list[Sequence]:
         return [read_sequence(cfg.resolve(p), cfg.data.cloud_topic, source) for p in paths]
@@ -55,10 +58,29 @@ def load_data(cfg: TunerConfig) -> Data:
     names = [s.name for s in train_raw + test]
     if len(set(names)) != len(names):
         raise ConfigError(f'data: sequence names must be unique, got {names}')
+    if cfg.objective.metric == 'drift':
+        for seq in train_raw + test:
+            check_loop(seq, cfg.objective.loop_min_overlap, cfg.objective.loop_max_gap_m)
     train = list(train_raw)
     for seq in train_raw:
         train += augmented_copies(seq, cfg.augmentation)
     return Data(train, train_raw, test)
+
+
+def check_loop(seq: Sequence, min_overlap: float, max_gap_m: float) -> None:
+    """Raise SequenceError unless ``seq`` ends where it began (what ``drift`` scores)."""
+    hint = 'the drift metric needs sequences that end where they began'
+    if seq.gt is not None:
+        gap = float(np.linalg.norm(seq.gt.positions[-1] - seq.gt.positions[0]))
+        if gap > max_gap_m:
+            raise SequenceError(f'{seq.name}: not a loop: its ground truth ends {gap:.1f} m '
+                                f'from its start (objective.loop_max_gap_m = {max_gap_m:g}); '
+                                f'{hint}')
+    overlap = loop_overlap(pointcloud.xyz(seq.clouds[0]), pointcloud.xyz(seq.clouds[-1]))
+    if overlap < min_overlap:
+        raise SequenceError(f'{seq.name}: not a loop: its last scan overlaps its first by '
+                            f'{overlap:.0%} (objective.loop_min_overlap = {min_overlap:g}); '
+                            f'{hint}')
 
 
 def ground_truth_source(cfg: TunerConfig) -> GroundTruthSource:

@@ -143,3 +143,12 @@ def test_a_node_that_does_not_connect_is_told_what_to_remap(tmp_path, small_bag)
                    'the node subscribes to /pointcloud_topic: remap it '
                    '(-r pointcloud_topic:=/points) or set target.input_topic: /pointcloud_topic')
     assert 'publishes' not in result.stderr.splitlines()[-1]  # its odometry topic is right
+
+
+def test_drift_on_a_sequence_that_is_not_a_loop(tmp_path, small_bag):
+    out = tmp_path / 'out'
+    url = _existing_study(out)
+    result = cli('tune', str(_config(tmp_path, small_bag, objective={'metric': 'drift'})),
+                 '--out', str(out))
+    _fails_cleanly(result, 'small: not a loop', 'objective.loop_max_gap_m')
+    _untouched(url)

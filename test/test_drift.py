@@ -28,3 +28,21 @@ def test_drift_is_the_odometry_error_over_the_loop(small_seq):
 def test_drift_needs_points(small_seq):
     with pytest.raises(MetricError, match='at least 100 points'):
         loop_drift(np.zeros((5, 3)), np.zeros((5, 3)), small_seq.gt)
+
+
+def test_only_a_loop_passes_the_loop_check(small_seq):
+    from dataclasses import replace
+
+    from lidartune_ros.errors import SequenceError
+    from lidartune_ros.study import check_loop
+    from lidartune_ros.trajectory import Trajectory as Traj
+    short = replace(small_seq, stamps_ns=small_seq.stamps_ns[:3], clouds=small_seq.clouds[:3],
+                    gt=Traj(small_seq.stamps_ns[:3], small_seq.gt.poses[:3]))  # 1.6 m
+    check_loop(short, 0.5, 5.0)
+    check_loop(replace(short, gt=None), 0.5, 5.0)
+    with pytest.raises(SequenceError, match=r'small: not a loop: its ground truth ends 2\d\.\d m '
+                                            r'from its start \(objective.loop_max_gap_m = 5\)'):
+        check_loop(small_seq, 0.5, 5.0)
+    with pytest.raises(SequenceError, match=r'its last scan overlaps its first by \d+% '
+                                            r'\(objective.loop_min_overlap = 0.5\)'):
+        check_loop(replace(small_seq, gt=None), 0.5, 5.0)
