@@ -116,3 +116,36 @@ def test_search_space_problems_are_listed_before_any_trial(tmp_path, small_bag, 
 def _no_stray_nodes():
     yield
     assert wait_for(lambda: not nodes_in_this_domain(), 10), 'a node outlived its tuner'
+
+
+@pytest.fixture(scope='module')
+def kitti_layout(tmp_path_factory) -> Path:
+    """HDL-64E scans in the KITTI odometry layout: x, y, z, intensity, no per-point time."""
+    from lidartune_ros.kitti import write_kitti_layout
+    from lidartune_ros.simulate import simulate
+    from lidartune_ros.simulate.motion import KITTI_TR
+    seq = simulate('hdl64', 'urban', 12, seed=8, name='00')
+    return write_kitti_layout(seq, tmp_path_factory.mktemp('kitti') / 'sequences' / '00',
+                              KITTI_TR)
+
+
+@pytest.mark.parametrize('timestamps', ['none', 'azimuth'])
+def test_a_kitti_sequence_imports_and_tunes_with_deskew_in_the_space(tmp_path, kitti_layout,
+                                                                     timestamps):
+    bag, out = tmp_path / 'bag', tmp_path / 'out'
+    result = cli('import-kitti', str(kitti_layout), str(bag), '--timestamps', timestamps)
+    assert result.returncode == 0, result.stderr
+    cfg = {'study': {'name': f'kitti_{timestamps}', 'n_trials': 3,
+                     'sampler': {'type': 'random', 'seed': 1}},
+           'target': {'command': NODE_COMMAND},
+           'parameters': {'mapping.voxel_size': SPACE['mapping.voxel_size'],
+                          'data.deskew': {'type': 'bool'}},
+           'data': {'train': [str(bag)]}, 'objective': {'metric': 'rpe'}}
+    (tmp_path / 'kitti.yaml').write_text(yaml.safe_dump(cfg))
+    result = cli('tune', str(tmp_path / 'kitti.yaml'), '--out', str(out), timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    trials = _trials(out)
+    assert [t['state'] for t in trials] == ['COMPLETE'] * 3  # the baseline: deskew on
+    assert trials[0]['data.deskew'] == 'True'
+    warned = 'registering without deskew' in (out / 'node.log').read_text()
+    assert warned == (timestamps == 'none')
