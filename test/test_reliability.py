@@ -84,7 +84,11 @@ def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag):
 def test_node_killed_mid_trial_ten_times_fails_those_trials_and_the_study_goes_on(
         tmp_path, small_bag):
     out, kills = tmp_path / 'out', 10
-    tuner = _start_tuner(_config(tmp_path, small_bag, kills + 2), out)
+    config = _config(tmp_path, small_bag, kills + 2)
+    data = yaml.safe_load(config.read_text())
+    data['study']['max_consecutive_fails'] = 0  # else the 5th kill in a row stops the study
+    config.write_text(yaml.safe_dump(data))
+    tuner = _start_tuner(config, out)
     killed: list[int] = []
     try:
         for _ in range(kills):
@@ -93,7 +97,7 @@ def test_node_killed_mid_trial_ten_times_fails_those_trials_and_the_study_goes_o
                 running = [] if study is None else study.get_trials(
                     states=(optuna.trial.TrialState.RUNNING,))
                 return bool(running) and running[0].number not in killed \
-                    and bool(_children(tuner.pid))
+                    and running[0].number > 0 and bool(_children(tuner.pid))  # 0: baseline
             assert wait_for(next_trial_with_a_node, 120, 0.05), 'no trial with a node to kill'
             killed.append(_study(out).get_trials(
                 states=(optuna.trial.TrialState.RUNNING,))[0].number)
