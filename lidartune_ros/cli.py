@@ -108,6 +108,8 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _auto_config(args: argparse.Namespace) -> Path:
     """``tune --auto``: a config that tunes what the running node declares, on one bag."""
     import yaml
+
+    from lidartune_ros.atomic import write_atomic
     if not args.node or not args.bag:
         raise LidartuneError('tune --auto needs --node NAME and --bag BAG')
     out = Path(args.out)
@@ -120,12 +122,15 @@ def _auto_config(args: argparse.Namespace) -> Path:
            'data': {'train': [str(Path(args.bag).resolve())], 'cloud_topic': args.input_topic},
            'objective': {'metric': 'rpe'}}
     path = out / 'auto_config.yaml'
-    path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    write_atomic(path, yaml.safe_dump(cfg, sort_keys=False))
     return path
 
 
 def _tune(args: argparse.Namespace) -> int:
     from lidartune_ros.tuner_node import tune
+    for flag, value in (('--n-trials', args.n_trials), ('--workers', args.workers)):
+        if value is not None and value < 1:
+            raise LidartuneError(f'{flag}: must be >= 1, got {value}')
     if args.auto:
         args.config = _auto_config(args)
     elif not args.config:
@@ -133,6 +138,7 @@ def _tune(args: argparse.Namespace) -> int:
     return tune(args.ros_args, {'config': str(args.config), 'n_trials': args.n_trials or 0,
                                 'storage': args.storage or '', 'study': args.study or '',
                                 'out': args.out, 'workers': args.workers or 0,
+                                'new_study': args.new_study, 'force_resume': args.force_resume,
                                 'pool_worker': args.worker_of_pool})
 
 
@@ -253,6 +259,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--study')
     p.add_argument('--out', default='out')
     p.add_argument('--workers', type=int, help='parallel workers on this host (study.workers)')
+    p.add_argument('--new-study', action='store_true',
+                   help='the study exists with another definition (space, objective, data): '
+                        'start a fresh one beside it, named NAME-2, NAME-3, ...')
+    p.add_argument('--force-resume', action='store_true',
+                   help='resume the study even though its definition differs')
     p.add_argument('--worker-of-pool', action='store_true', help=argparse.SUPPRESS)
     p.set_defaults(func=_tune)
 
@@ -302,6 +313,7 @@ def tuner_main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else argv)
     if '--help' in argv or '-h' in argv:
         print(tuner_main.__doc__ + '\n\nROS parameters: config, n_trials, storage, study, out, '
+              'new_study, force_resume, '
               'workers. See the README (Config).')
         return 0
     from lidartune_ros.tuner_node import tune

@@ -212,6 +212,42 @@ def _build(cls: type, data: Any, prefix: str) -> Any:
         raise ConfigError(f'{prefix or "config"}: {err}') from None
 
 
+# ROS 2 names: tokens of letters, digits and underscores, not starting with a digit
+_TOKEN = r'[A-Za-z_][A-Za-z0-9_]*'
+ROS_NAME = re.compile(rf'(/|~/)?{_TOKEN}(/{_TOKEN})*')
+NAMES = ('target.node', 'target.input_topic', 'target.odom_topic', 'target.reset_service',
+         'data.cloud_topic', 'data.ground_truth.topic')
+POSITIVE = ('replay.rate', 'replay.scan_timeout_s', 'replay.max_step_m',
+            'target.startup_timeout_s', 'objective.max_diff_ms')
+
+
+def _value(cfg: 'TunerConfig', key: str) -> Any:
+    value: Any = cfg
+    for part in key.split('.'):
+        value = getattr(value, part)
+    return value
+
+
+def check_values(cfg: 'TunerConfig') -> None:
+    """Names that ROS accepts, numbers in their ranges: one ConfigError naming the key."""
+    for key in NAMES:
+        name = _value(cfg, key)
+        if name and not ROS_NAME.fullmatch(name):
+            raise ConfigError(f'{key}: {name!r} is not a valid ROS name (letters, digits and '
+                              f'_ between slashes, not starting with a digit)')
+    for key in POSITIVE:
+        if not _value(cfg, key) > 0:  # NaN fails too
+            raise ConfigError(f'{key}: must be > 0, got {_value(cfg, key):g}')
+    if not 0 <= cfg.replay.max_missing_fraction <= 1:
+        raise ConfigError(f'replay.max_missing_fraction: must be in [0, 1], got '
+                          f'{cfg.replay.max_missing_fraction:g}')
+    lengths = cfg.objective.lengths
+    if not lengths:
+        raise ConfigError('objective.lengths: at least one segment length [m] is needed')
+    if not all(length > 0 for length in lengths):
+        raise ConfigError(f'objective.lengths: segment lengths must be > 0 m, got {lengths}')
+
+
 def check_space(parameters: dict[str, ParamSpec]) -> None:
     """Validate the search space declaration itself (types, bounds)."""
     for name, spec in parameters.items():
@@ -226,6 +262,11 @@ def check_space(parameters: dict[str, ParamSpec]) -> None:
                 raise ConfigError(f'{key}: low {spec.low} > high {spec.high}')
             if spec.log and spec.low <= 0:
                 raise ConfigError(f'{key}: log scale needs low > 0, got {spec.low}')
+            if spec.step is not None and not spec.step > 0:
+                raise ConfigError(f'{key}.step: must be > 0, got {spec.step:g}')
+            if spec.step is not None and spec.log:
+                raise ConfigError(f'{key}: log and step cannot be combined (Optuna samples '
+                                  f'a log scale continuously); drop one')
         if spec.type == 'categorical' and not spec.choices:
             raise ConfigError(f'{key}.choices: categorical parameters need choices')
 
@@ -248,6 +289,7 @@ def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
         data['auto_space'] = {**(data.get('auto_space') or {}), 'enabled': True}
     cfg = _build(TunerConfig, data, '')
     check_space(cfg.parameters)
+    check_values(cfg)
     if cfg.study.n_trials < 1:
         raise ConfigError(f'study.n_trials: must be >= 1, got {cfg.study.n_trials}')
     if cfg.study.max_consecutive_fails < 0:
@@ -278,9 +320,12 @@ def load_config(path: Path | str) -> TunerConfig:
     """Read and validate a tuner config file."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding='utf-8'))
     except OSError as err:
         raise ConfigError(f'{path}: {err.strerror}') from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f'{path}: not UTF-8 text (byte 0x{err.object[err.start]:02x} at '
+                          f'offset {err.start}): save the file as UTF-8') from None
     except yaml.YAMLError as err:
         mark = getattr(err, 'problem_mark', None)
         where = f' line {mark.line + 1}' if mark else ''

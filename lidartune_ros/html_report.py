@@ -19,6 +19,7 @@ import numpy as np  # noqa: E402
 import optuna  # noqa: E402
 from scipy.stats import gaussian_kde  # noqa: E402
 
+from lidartune_ros.atomic import atomic_open, write_atomic  # noqa: E402
 from lidartune_ros.report import summary_table  # noqa: E402
 from lidartune_ros.trajectory import read_tum  # noqa: E402
 
@@ -27,7 +28,8 @@ COMPLETE = optuna.trial.TrialState.COMPLETE
 
 def _save(fig, path: Path) -> str:
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_open(path, 'wb') as out:
+        fig.savefig(out, format='png', dpi=110)
     plt.close(fig)
     return path.name
 
@@ -62,15 +64,22 @@ def _importances(study: optuna.Study, folder: Path) -> str | None:
 
 def _parameter(study: optuna.Study, name: str, folder: Path) -> str | None:
     done = [t for t in study.trials if t.state == COMPLETE and name in t.params]
-    x = np.array([float(t.params[name]) for t in done])
+    values = [t.params[name] for t in done]
     y = np.array([t.values[0] for t in done])
-    if len(x) < 2:
+    if len(values) < 2:
         return None
     fig, ax = plt.subplots(figsize=(4.8, 3.4))
+    choices = _choices(study, name, values)
+    if choices is not None:  # bool / categorical: one column per choice
+        x = np.array([choices.index(v) for v in values], dtype=float)
+        ax.set_xticks(range(len(choices)), [str(c) for c in choices])
+        ax.set_xlim(-0.5, len(choices) - 0.5)
+    else:
+        x = np.array(values, dtype=float)
     ax.scatter(x, y, s=14, label='trial')
     ax.set_xlabel(name)
     ax.set_ylabel('objective')
-    if np.ptp(x) > 0 and len(np.unique(x)) > 2:  # density of what the sampler tried
+    if choices is None and np.ptp(x) > 0 and len(np.unique(x)) > 2:  # what the sampler tried
         grid = np.linspace(x.min(), x.max(), 200)
         density = gaussian_kde(x)(grid)
         twin = ax.twinx()
@@ -79,6 +88,17 @@ def _parameter(study: optuna.Study, name: str, folder: Path) -> str | None:
         ax.set_zorder(twin.get_zorder() + 1)  # points above the density
         ax.patch.set_visible(False)
     return _save(fig, folder / f'param_{name.replace("/", "_")}.png')
+
+
+def _choices(study: optuna.Study, name: str, values: list) -> list | None:
+    """The choices of a categorical parameter (bools included), else None."""
+    for trial in study.trials:
+        dist = trial.distributions.get(name)
+        if isinstance(dist, optuna.distributions.CategoricalDistribution):
+            return list(dist.choices)
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return None
+    return sorted(set(values), key=str)
 
 
 def _trajectories(out: Path, name: str, folder: Path) -> str | None:
@@ -155,7 +175,7 @@ def write_report(out: Path, study: optuna.Study) -> Path:
             + '<script>window.onload=()=>{document.body.dataset.imagesOk=[...document.images]'
             '.every(i=>i.complete&&i.naturalWidth>0)}</script></body></html>\n')
     path = out / 'report.html'
-    path.write_text(page)
+    write_atomic(path, page)
     return path
 
 

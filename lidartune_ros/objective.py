@@ -121,6 +121,8 @@ class Evaluator:
                               f'{self.cfg.replay.max_missing_fraction:g})')
         check_diverged(played.trajectory, self.cfg.replay.max_step_m)
         result = score_trajectory(self.cfg, seq, played.trajectory)
+        if not np.isfinite(result.value):
+            raise MetricError(f'{seq.name}: {result.metric} is {result.value}')
         times = played.scan_times_s
         return SequenceScore(seq.name, result.value, result, played.trajectory,
                              played.n_missing, float(times.mean()) if len(times) else 0.0,

@@ -2,7 +2,6 @@
 
 import csv
 import json
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -10,21 +9,16 @@ from typing import Any
 import optuna
 import yaml
 
+from lidartune_ros.atomic import atomic_open, write_atomic
 from lidartune_ros.objective import SequenceScore
 from lidartune_ros.trajectory import write_tum
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f'.{path.name}.tmp')
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def write_best_params(path: Path, node_name: str, values: Mapping[str, Any]) -> None:
     """ROS params-file format: ``<node>: {ros__parameters: {...}}``."""
     data = {node_name.lstrip('/'): {'ros__parameters': {k: _plain(v) for k, v in
                                                         values.items()}}}
-    _atomic_write(path, yaml.safe_dump(data, sort_keys=True))
+    write_atomic(path, yaml.safe_dump(data, sort_keys=True))
 
 
 def _plain(value: Any) -> Any:
@@ -34,8 +28,7 @@ def _plain(value: Any) -> Any:
 def write_trials_csv(path: Path, study: optuna.Study) -> None:
     trials = study.get_trials(deepcopy=False)
     names = sorted({n for t in trials for n in t.params})
-    tmp = path.with_name(f'.{path.name}.tmp')
-    with open(tmp, 'w', newline='') as out:
+    with atomic_open(path, 'w', newline='') as out:
         writer = csv.writer(out)
         writer.writerow(['number', 'state', 'value', *names, 'duration_s', 'fail_reason'])
         for t in trials:
@@ -44,7 +37,6 @@ def write_trials_csv(path: Path, study: optuna.Study) -> None:
             writer.writerow([t.number, t.state.name, value,
                              *(t.params.get(n, '') for n in names), duration,
                              t.user_attrs.get('fail_reason', '')])
-    os.replace(tmp, path)
 
 
 Row = tuple[str, str, float | None, float | None]  # sequence, split, baseline, tuned (None: FAIL)
@@ -84,7 +76,7 @@ def write_summary_json(out: Path, study_name: str, metric: str, unit: str,
                        rows: Sequence[Row], failures: Mapping[str, str]) -> None:
     """What ``lidartune report`` needs besides the study: names, units, the table rows, and
     why a run of the final evaluation failed (its row holds null)."""
-    _atomic_write(out / 'summary.json', json.dumps(
+    write_atomic(out / 'summary.json', json.dumps(
         {'study': study_name, 'metric': metric, 'unit': unit, 'rows': [list(r) for r in rows],
          'failures': dict(failures)}, indent=1))
 
@@ -102,7 +94,7 @@ def write_summary(out: Path, study: optuna.Study, best: optuna.trial.FrozenTrial
             + summary_table(rows, unit)
             + (f'\nFailed runs of the final evaluation:\n\n{failed}' if failed else '')
             + _pareto(study))
-    _atomic_write(out / 'summary.md', text)
+    write_atomic(out / 'summary.md', text)
     return text
 
 

@@ -37,10 +37,13 @@ def to_cloud_msg(points: np.ndarray, stamp_ns: int, frame_id: str) -> PointCloud
 
 
 def pose_from_odometry(msg: Odometry) -> np.ndarray:
-    """4x4 pose of a nav_msgs/Odometry."""
+    """4x4 pose of a nav_msgs/Odometry; all NaN for a NaN or zero quaternion (divergence)."""
     pose, out = msg.pose.pose, np.eye(4)
     q = pose.orientation
-    out[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
+    quat = np.array([q.x, q.y, q.z, q.w], dtype=np.float64)
+    if not np.isfinite(quat).all() or np.linalg.norm(quat) < 1e-9:
+        return np.full((4, 4), np.nan)
+    out[:3, :3] = Rotation.from_quat(quat).as_matrix()
     out[:3, 3] = pose.position.x, pose.position.y, pose.position.z
     return out
 

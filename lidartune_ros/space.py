@@ -50,6 +50,9 @@ def check_against_node(space: Mapping[str, ParamSpec], fixed: Mapping[str, Any],
         spec = space[name]
         if info.type not in _COMPATIBLE[spec.type]:
             problems.append(f'{key}: type {spec.type} but {node_name} declares {info.type}')
+        elif spec.type == 'categorical' and info.value not in spec.choices:
+            problems.append(f'{key}: the node\'s current value {info.value!r} (the baseline, '
+                            f'trial 0) is not among the choices {spec.choices}; add it')
         elif info.low is not None and spec.type in ('float', 'int') and (
                 spec.low < info.low or spec.high > info.high):
             problems.append(f'{key}: [{spec.low}, {spec.high}] is outside the node range '

@@ -2,16 +2,24 @@
 
 import re
 import warnings
+from collections.abc import Mapping
+from typing import Any
 
 import optuna
 
 from lidartune_ros.config import SamplerConfig, StudyConfig
+from lidartune_ros.definition import ATTR, resume_name
 from lidartune_ros.errors import ConfigError
+
+_USERINFO = re.compile(r'\b([A-Za-z][A-Za-z0-9+.-]*:/+[^:/@?#\s]*:)[^?#\s]*@')
+_QUERY_SECRET = re.compile(r'(?i)([?&;](?:password|passwd|pwd|secret|token)=)[^&;#]*')
 
 
 def mask_url(url: str) -> str:
-    """``postgresql://user:secret@host/db`` -> ``postgresql://user:***@host/db``."""
-    return re.sub(r'(://[^:/@]+:)[^@]*@', r'\1***@', url)
+    """Any password in a storage URL as ``***``: ``user:pw@``, ``:pw@`` (no user), a
+    single-slash ``scheme:/u:pw@``, up to the last ``@``, and ``?password=pw``; also
+    inside an error message that quotes the URL."""
+    return _QUERY_SECRET.sub(r'\1***', _USERINFO.sub(r'\1***@', url))
 
 
 def scan_rate_constraint(trial: optuna.trial.FrozenTrial) -> tuple[float]:
@@ -57,13 +65,23 @@ def make_storage(url: str) -> optuna.storages.BaseStorage:
 
 
 def open_study(storage: str, name: str, cfg: StudyConfig, n_objectives: int = 1,
-               constrained: bool = False) -> optuna.Study:
-    """Create or resume study ``name`` in ``storage``."""
+               constrained: bool = False, definition: Mapping[str, Any] | None = None,
+               resume: str = 'check') -> optuna.Study:
+    """Create or resume study ``name`` in ``storage``, refusing one of another ``definition``
+    (see :func:`definition.resume_name`: ``resume`` is check, new or force)."""
     try:
-        return optuna.create_study(storage=make_storage(storage), study_name=name,
-                                   directions=['minimize'] * n_objectives,
-                                   sampler=make_sampler(cfg.sampler, constrained),
-                                   pruner=make_pruner(cfg.pruner), load_if_exists=True)
+        backend = make_storage(storage)
+        if definition is not None:
+            name = resume_name(backend, mask_url(storage), name, definition, resume)
+        study = optuna.create_study(storage=backend, study_name=name,
+                                    directions=['minimize'] * n_objectives,
+                                    sampler=make_sampler(cfg.sampler, constrained),
+                                    pruner=make_pruner(cfg.pruner), load_if_exists=True)
+    except ConfigError:
+        raise
     except Exception as err:  # noqa: BLE001 - sqlalchemy/driver errors of a bad URL
         reason = mask_url(str(err).splitlines()[0]) if str(err) else type(err).__name__
         raise ConfigError(f'study.storage: cannot open {mask_url(storage)}: {reason}') from None
+    if definition is not None and study.user_attrs.get(ATTR) != definition:
+        study.set_user_attr(ATTR, dict(definition))  # new, older, or resumed by force
+    return study

@@ -14,11 +14,19 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 from lidartune_ros import pointcloud, report
+from lidartune_ros.atomic import write_atomic
 from lidartune_ros.augment import augmented_copies
 from lidartune_ros.bag import GroundTruthSource, read_sequence
 from lidartune_ros.config import TunerConfig
+from lidartune_ros.definition import study_definition
 from lidartune_ros.drift import loop_overlap
-from lidartune_ros.errors import ConfigError, LidartuneError, SequenceError, StudyError
+from lidartune_ros.errors import (
+    ConfigError,
+    LidartuneError,
+    MetricError,
+    SequenceError,
+    StudyError,
+)
 from lidartune_ros.html_report import write_report
 from lidartune_ros.objective import Evaluator, SequenceScore, aggregate
 from lidartune_ros.sequence import Sequence
@@ -135,7 +143,8 @@ class Tuner:
     """Owns the study and the evaluator; ``run`` tunes, ``finish`` writes the outputs."""
 
     def __init__(self, cfg: TunerConfig, evaluator: Evaluator, data: Data, out: Path,
-                 storage: str, study_name: str, control: Control | None = None) -> None:
+                 storage: str, study_name: str, control: Control | None = None,
+                 resume: str = 'check') -> None:
         self.cfg, self.evaluator, self.data, self.out = cfg, evaluator, data, out
         self.control = control or NoControl()
         self.storage, self.study_name = storage, study_name
@@ -146,7 +155,13 @@ class Tuner:
         self.baseline = baseline(cfg.parameters, self.node_info)
         obj = cfg.objective
         self.study = open_study(storage, study_name, cfg.study, 2 if obj.multi_objective else 1,
-                                constrained=obj.min_scans_per_s > 0)
+                                constrained=obj.min_scans_per_s > 0, resume=resume,
+                                definition=study_definition(cfg, data.train_raw, data.test))
+        if self.study.study_name != study_name:
+            LOG.warning('study %s holds another definition: this run is study %s (resume it '
+                        'with --study %s)', study_name, self.study.study_name,
+                        self.study.study_name)
+        self.study_name = self.study.study_name
 
     def _infer_space(self) -> dict:
         auto = self.cfg.auto_space
@@ -158,7 +173,7 @@ class Tuner:
         LOG.info('search space inferred from %s (edit and reuse %s):\n%s',
                  self.evaluator.target.name, self.out / 'space.yaml', space_table(space, how))
         self.out.mkdir(parents=True, exist_ok=True)
-        (self.out / 'space.yaml').write_text(yaml.safe_dump(space_yaml(space), sort_keys=False))
+        write_atomic(self.out / 'space.yaml', yaml.safe_dump(space_yaml(space), sort_keys=False))
         return space
 
     # -- the trial ----------------------------------------------------------------------
@@ -192,11 +207,20 @@ class Tuner:
             if obj.min_scans_per_s:
                 trial.set_user_attr('scan_rate_violation', scan_s - 1.0 / obj.min_scans_per_s)
             value = aggregate([s.value for s in scores], obj.aggregate, obj.k)
+            if not np.isfinite(value):
+                raise MetricError(f'the objective ({obj.aggregate} of the runs) is {value}')
             return (value, 1e3 * scan_s) if obj.multi_objective else value
         except LidartuneError as err:
             trial.set_user_attr('fail_reason', str(err))
             LOG.warning('  trial %d FAIL: %s', trial.number, err)
             raise
+        except optuna.TrialPruned:
+            raise
+        except Exception as err:  # noqa: BLE001 - a bug of ours: FAIL with the reason, counted
+            reason = f'internal error: {type(err).__name__}: {err}'
+            trial.set_user_attr('fail_reason', reason)
+            LOG.exception('  trial %d FAIL: %s', trial.number, reason)
+            raise LidartuneError(reason) from err
         except KeyboardInterrupt:
             trial.set_user_attr('fail_reason', 'interrupted')
             raise
@@ -256,14 +280,15 @@ class Tuner:
                 results.append(err)
         return results
 
-    def finish(self) -> str | None:
+    def finish(self) -> str:
         """Write best_params.yaml, trials.csv, summary.md and trajectories; return the table."""
         self.out.mkdir(parents=True, exist_ok=True)
         report.write_trials_csv(self.out / 'trials.csv', self.study)
         chosen = best_trial(self.study)
-        if chosen is None:
-            LOG.warning('no trial completed: no best parameters to write')
-            return None
+        if chosen is None:  # an older study's best_params.yaml would pass for this one's
+            (self.out / 'best_params.yaml').unlink(missing_ok=True)
+            raise StudyError('no trial completed, so there are no best parameters: '
+                             f'{self.out / "trials.csv"} has each trial\'s fail_reason')
         best = dict(chosen.params)
         report.write_best_params(self.out / 'best_params.yaml', self.evaluator.target.name,
                                  {**self.cfg.fixed, **best})

@@ -145,8 +145,12 @@ class Target:
             command += ([] if '--ros-args' in command else ['--ros-args'])
             command += ['--params-file', str(path)]
         self.stop()
-        self.process = NodeProcess(command, self.env, self.work_dir / 'node.log')
-        self.wait_ready(self.cfg.startup_timeout_s)
+        try:
+            self.process = NodeProcess(command, self.env, self.work_dir / 'node.log')
+            self.wait_ready(self.cfg.startup_timeout_s)
+        finally:  # read at start-up: once the node answers (or failed), it is not needed
+            if values:
+                path.unlink(missing_ok=True)
 
     def alive(self) -> bool:
         return self.process is None or self.process.alive()

@@ -7,6 +7,7 @@ import numpy as np
 from evo.core import sync
 from scipy.spatial.transform import Rotation, Slerp
 
+from lidartune_ros.atomic import atomic_open
 from lidartune_ros.errors import MetricError
 
 
@@ -108,7 +109,7 @@ def read_tum(path: Path | str) -> Trajectory:
 def write_tum(path: Path | str, traj: Trajectory) -> None:
     """Write a TUM file (stamps in seconds, nanosecond precision)."""
     quat = Rotation.from_matrix(traj.poses[:, :3, :3]).as_quat()
-    with open(path, 'w') as out:
+    with atomic_open(path) as out:
         for stamp, pos, q in zip(traj.stamps_ns, traj.positions, quat):
             sec, nsec = divmod(int(stamp), 1_000_000_000)
             out.write(f'{sec}.{nsec:09d} ' + ' '.join(f'{v:.9g}' for v in (*pos, *q)) + '\n')
@@ -131,7 +132,8 @@ def read_kitti(path: Path | str, times: Path | str | None = None,
 
 def write_kitti(path: Path | str, traj: Trajectory) -> None:
     """Write KITTI poses (3x4 row-major a line)."""
-    np.savetxt(path, traj.poses[:, :3, :].reshape(len(traj), 12), fmt='%.9g')
+    with atomic_open(path) as out:
+        np.savetxt(out, traj.poses[:, :3, :].reshape(len(traj), 12), fmt='%.9g')
 
 
 def _load_rows(path: Path | str, n_cols: int) -> np.ndarray:

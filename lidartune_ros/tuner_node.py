@@ -14,6 +14,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -30,7 +31,7 @@ from lidartune_ros.workers import FILE_SCHEMES, spawn_workers, worker_seed
 
 LOG = logging.getLogger('lidartune')
 SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out', 'workers': 0,
-            'pool_worker': False}
+            'new_study': False, 'force_resume': False, 'pool_worker': False}
 
 
 class TunerNode(Node):
@@ -39,9 +40,10 @@ class TunerNode(Node):
 
     def __init__(self, overrides: dict) -> None:
         super().__init__('lidartune_tuner')
-        for name, default in SETTINGS.items():
+        for name, default in SETTINGS.items():  # typed by us: -p n_trials:=5.0 is an error
             value = overrides.get(name) or default
-            self.declare_parameter(name, value, ParameterDescriptor(read_only=True))
+            self.declare_parameter(name, value, ParameterDescriptor(read_only=True,
+                                                                    dynamic_typing=True))
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                              reliability=ReliabilityPolicy.RELIABLE)
         self.trial_pub = self.create_publisher(String, '~/trial', 100)
@@ -53,7 +55,14 @@ class TunerNode(Node):
         self.target_name = ''
 
     def setting(self, name: str):
-        return self.get_parameter(name).value
+        """A setting, checked against the type and range of its default."""
+        value, default = self.get_parameter(name).value, SETTINGS[name]
+        if type(value) is not type(default):
+            kind = {str: 'a string', int: 'a whole number', bool: 'true or false'}
+            raise ConfigError(f'{name}: must be {kind[type(default)]}, got {value!r}')
+        if isinstance(value, int) and not isinstance(value, bool) and value < 0:
+            raise ConfigError(f'{name}: must be >= 1 (0: the config\'s value), got {value}')
+        return value
 
     def _on_stop(self, _request, response):
         self.stopping = True
@@ -103,11 +112,12 @@ def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
     return replace(cfg, study=study)
 
 
-def worker_argv(node: TunerNode, cfg: TunerConfig, storage: str, out: Path) -> list[str]:
+def worker_argv(node: TunerNode, cfg: TunerConfig, storage: str, out: Path,
+                study_name: str) -> list[str]:
     """``lidartune tune`` arguments that make a pool worker run this same study."""
     return [str(Path(node.setting('config')).resolve()), '--out', str(out),
             '--n-trials', str(cfg.study.n_trials), '--storage', storage,
-            '--study', cfg.study.name]
+            '--study', study_name, *(['--force-resume'] if node.setting('force_resume') else [])]
 
 
 def _check_out(out: Path) -> None:
@@ -122,7 +132,11 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
     """Run a study; ``overrides`` come from ``lidartune tune``, ``args`` may hold --ros-args."""
     apply_ros_environment()
     optuna.logging.set_verbosity(optuna.logging.ERROR)  # our own lines say what failed
-    rclpy.init(args=args)
+    # Ctrl-C is ours (KeyboardInterrupt: the trial FAILs "interrupted", outputs written), also
+    # when started with SIGINT ignored, as bash starts background jobs; rclpy's own handler
+    # would shut its context under the running trial instead.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = TunerNode(overrides or {})
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -146,10 +160,12 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
         player = LockstepPlayer(node, cfg.target.input_topic, cfg.target.odom_topic,
                                 cfg.replay.scan_timeout_s, target_node=target.name)
         node.target_name = target.name
+        resume = ('force' if node.setting('force_resume') else
+                  'new' if node.setting('new_study') else 'check')
         tuner = Tuner(cfg, Evaluator(cfg, target, player), data, out, storage, cfg.study.name,
-                      control=node)
+                      control=node, resume=resume)
         pool = [] if node.setting('pool_worker') else spawn_workers(
-            cfg.study.workers, worker_argv(node, cfg, storage, out), out)
+            cfg.study.workers, worker_argv(node, cfg, storage, out, tuner.study_name), out)
         interrupted, finished = False, False
         try:
             tuner.run(cfg.study.n_trials)
@@ -171,9 +187,7 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
         if interrupted:
             report.write_trials_csv(out / 'trials.csv', tuner.study)
             return 130
-        table = tuner.finish()
-        if table:
-            print(table)
+        print(tuner.finish())
         LOG.info('outputs in %s', out)
         return 0
     finally:

@@ -33,6 +33,21 @@ def test_inference_rules_without_ranges():
     assert set(only) == {'icp.max_iterations'}
 
 
+def test_a_categorical_without_the_node_value_is_refused_before_the_baseline():
+    import pytest
+
+    from lidartune_ros.config import ParamSpec
+    from lidartune_ros.errors import ConfigError
+    from lidartune_ros.space import check_against_node
+    node = {'registration.kind': ParamInfo('registration.kind', 'string', 'icp')}
+    space = {'registration.kind': ParamSpec(type='categorical', choices=['gicp', 'ndt'])}
+    with pytest.raises(ConfigError, match=r"parameters.registration.kind: the node's current "
+                                          r"value 'icp' \(the baseline, trial 0\) is not among"):
+        check_against_node(space, {}, node, '/n')
+    check_against_node({'registration.kind': ParamSpec(type='categorical',
+                                                       choices=['icp', 'ndt'])}, {}, node, '/n')
+
+
 def test_inferred_from_the_bundled_node(ros_node, tmp_path):
     target = Target(ros_node, TargetConfig(command=NODE_COMMAND), ros_environment(), tmp_path)
     try:

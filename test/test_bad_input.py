@@ -67,12 +67,15 @@ def test_node_problems_leave_the_study_untouched(tmp_path, small_bag, case):
 
 
 @pytest.mark.parametrize('url', ['postgresql+psycopg2://tuner:s3cret@127.0.0.1:9/nope',
-                                 'bogus://tuner:s3cret@host/db'])
+                                 'bogus://tuner:s3cret@host/db',
+                                 'postgresql://:s3cret@127.0.0.1:9/nope',
+                                 'postgresql://tuner@127.0.0.1:9/nope?password=s3cret',
+                                 'postgresql:/tuner:s3cret@127.0.0.1:9/nope'])
 def test_wrong_storage_url_is_named_with_the_password_masked(tmp_path, small_bag, url):
     out = tmp_path / 'out'
     result = cli('tune', str(_config(tmp_path, small_bag)), '--out', str(out),
                  '--storage', url, timeout=120)
-    _fails_cleanly(result, 'study.storage', 'tuner:***@')
+    _fails_cleanly(result, 'study.storage', '***')
     assert 's3cret' not in result.stderr + result.stdout
     assert not (out / 'trials.csv').exists()
 
@@ -151,4 +154,18 @@ def test_drift_on_a_sequence_that_is_not_a_loop(tmp_path, small_bag):
     result = cli('tune', str(_config(tmp_path, small_bag, objective={'metric': 'drift'})),
                  '--out', str(out))
     _fails_cleanly(result, 'small: not a loop', 'objective.loop_max_gap_m')
+    _untouched(url)
+
+
+@pytest.mark.parametrize('args,needle', [
+    (['--n-trials', '-5'], '--n-trials: must be >= 1, got -5'),
+    (['--n-trials', '0'], '--n-trials: must be >= 1, got 0'),
+    (['--ros-args', '-p', 'n_trials:=5.0'], 'n_trials: must be a whole number, got 5.0'),
+    (['--ros-args', '-p', 'n_trials:=-3'], 'n_trials: must be >= 1'),
+])
+def test_a_trial_count_that_is_not_a_count(tmp_path, small_bag, args, needle):
+    out = tmp_path / 'out'
+    url = _existing_study(out)
+    _fails_cleanly(cli('tune', str(_config(tmp_path, small_bag)), '--out', str(out), *args),
+                   needle)
     _untouched(url)

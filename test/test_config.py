@@ -70,3 +70,36 @@ def test_alignment_defaults_per_metric():
     assert align == {'ape': 'origin', 'rpe': 'none', 'kitti': 'none'}
     assert parse_config(_with(objective={'metric': 'ape', 'align': 'sim3'})).objective.align \
         == 'sim3'
+
+
+@pytest.mark.parametrize('data,key', [
+    (_with(objective={'lengths': []}), 'objective.lengths: at least one'),
+    (_with(objective={'lengths': [0]}), 'objective.lengths: segment lengths must be > 0'),
+    (_with(replay={'mode': 'rate', 'rate': 0}), 'replay.rate: must be > 0'),
+    (_with(replay={'scan_timeout_s': -1}), 'replay.scan_timeout_s: must be > 0'),
+    (_with(replay={'max_missing_fraction': 1.5}), 'replay.max_missing_fraction'),
+    (_with(target={'node': 'kiss icp'}), "target.node: 'kiss icp' is not a valid ROS name"),
+    (_with(target={'input_topic': '/po ints'}), 'target.input_topic'),
+    (_with(target={'odom_topic': '/2d/odom'}), 'target.odom_topic'),
+    (_with(parameters={'a': {'type': 'float', 'low': 0, 'high': 1, 'step': 0}}),
+     'parameters.a.step: must be > 0'),
+    (_with(parameters={'a': {'type': 'int', 'low': 1, 'high': 9, 'step': 2, 'log': True}}),
+     'parameters.a: log and step cannot be combined'),
+])
+def test_values_ros_and_optuna_would_refuse_are_config_errors(data, key):
+    with pytest.raises(ConfigError, match=key.replace('.', r'\.')):
+        parse_config(data)
+
+
+def test_ros_names_that_are_valid_pass():
+    cfg = parse_config(_with(target={'node': '/robot/kiss_icp_node', 'input_topic': '~/points',
+                                     'odom_topic': 'odom'}))
+    assert cfg.target.node == '/robot/kiss_icp_node'
+
+
+def test_a_config_that_is_not_utf8_names_the_byte(tmp_path):
+    path = tmp_path / 'latin1.yaml'
+    path.write_bytes('study: {name: caf\u00e9}\n'.encode('latin-1'))
+    with pytest.raises(ConfigError, match=r'latin1\.yaml: not UTF-8 text \(byte 0xe9 at offset '
+                                          r'\d+\): save the file as UTF-8'):
+        load_config(path)

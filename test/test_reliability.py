@@ -32,11 +32,16 @@ def _config(tmp_path: Path, bag: Path, n_trials: int, **target) -> Path:
     return path
 
 
-def _start_tuner(config: Path, out: Path) -> subprocess.Popen:
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # what bash does for a background job
+
+
+def _start_tuner(config: Path, out: Path, sigint_ignored: bool = False) -> subprocess.Popen:
     exe = str(Path(sys.executable).parent / 'lidartune')
     return subprocess.Popen([exe, 'tune', str(config), '--out', str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env=ros_environment())
+                            env=ros_environment(),
+                            preexec_fn=_ignore_sigint if sigint_ignored else None)
 
 
 def _study(out: Path) -> optuna.Study | None:
@@ -62,9 +67,10 @@ def _wait_mid_trial(out: Path, completed: int) -> None:
     assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
 
 
-def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag):
+@pytest.mark.parametrize('sigint_ignored', [False, True], ids=['foreground', 'background'])
+def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag, sigint_ignored):
     out = tmp_path / 'out'
-    tuner = _start_tuner(_config(tmp_path, small_bag, 50), out)
+    tuner = _start_tuner(_config(tmp_path, small_bag, 50), out, sigint_ignored)
     try:
         _wait_mid_trial(out, 2)
         tuner.send_signal(signal.SIGINT)

@@ -22,7 +22,9 @@ def study_out(tmp_path, small_seq):
     for _ in range(8):
         trial = study.ask()
         x, n = trial.suggest_float('mapping.voxel_size', 0.2, 2.0), trial.suggest_int('k', 1, 9)
-        study.tell(trial, (x - 1.0) ** 2 + 0.01 * n)
+        kind = trial.suggest_categorical('registration.kind', ['gicp', 'ndt'])  # strings
+        deskew = trial.suggest_categorical('data.deskew', [False, True])
+        study.tell(trial, (x - 1.0) ** 2 + 0.01 * n + 0.1 * (kind == 'ndt') + 0.05 * deskew)
     trial = study.ask()
     trial.suggest_float('mapping.voxel_size', 0.2, 2.0)
     trial.set_user_attr('fail_reason', 'node died')
@@ -44,6 +46,7 @@ def test_report_has_every_figure_and_the_table(study_out):
     images = re.findall(r'<img src="([^"]+)"', page)
     names = {p.split('/')[-1] for p in images}
     assert {'history.png', 'importances.png', 'param_mapping.voxel_size.png', 'param_k.png',
+            'param_registration.kind.png', 'param_data.deskew.png',
             'trajectory_small_test.png'} <= names
     for src in images:
         assert (out / src).stat().st_size > 1000

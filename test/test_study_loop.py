@@ -43,7 +43,8 @@ def _tuner(tmp_path, n_runs: int = 6, **study_or_objective) -> tuple[Tuner, Fake
         (study if key in ('pruner', 'n_trials') else objective)[key] = value
     cfg = parse_config({'study': study, 'objective': objective, 'data': {'train': ['x']},
                         'parameters': {'x': {'type': 'float', 'low': 0.0, 'high': 4.0}}})
-    runs = [SimpleNamespace(name=f'run{i}', offset=0.1 * i, gt=None) for i in range(n_runs)]
+    runs = [SimpleNamespace(name=f'run{i}', offset=0.1 * i, gt=None, stamps_ns=np.arange(2) + i,
+                            clouds=(np.zeros(3),)) for i in range(n_runs)]
     evaluator = FakeEvaluator()
     tuner = Tuner(cfg, evaluator, Data(runs, runs[:1], []), tmp_path,
                   f'sqlite:///{tmp_path / "s.db"}', 'fake')
@@ -142,3 +143,66 @@ def test_a_failed_final_evaluation_is_reported_not_fatal(tmp_path):
     assert 'diverged: jump of 30.0 m' in (tmp_path / 'report.html').read_text()
     assert (tmp_path / 'trajectories' / 'unseen_baseline.tum').exists()
     assert not (tmp_path / 'trajectories' / 'unseen_best.tum').exists()
+
+
+class NanEvaluator(FakeEvaluator):
+    """Scores NaN away from the baseline: an objective that breaks down."""
+
+    def score(self, seq, values) -> SequenceScore:
+        score = super().score(seq, values)
+        if values['x'] == 1.0:
+            return score
+        return SequenceScore(seq.name, float('nan'), score.result, score.trajectory, 0,
+                             score.mean_scan_s, 0.0)
+
+
+def test_a_nan_objective_fails_with_a_reason_and_counts(tmp_path):
+    tuner, _ = _tuner(tmp_path, n_runs=1, n_trials=4)
+    tuner.evaluator = NanEvaluator()
+    tuner.run(4)  # returns: every FAIL counts toward n_trials
+    trials = tuner.study.trials
+    assert len(trials) == 4 and trials[0].state == optuna.trial.TrialState.COMPLETE
+    assert all(t.state == optuna.trial.TrialState.FAIL for t in trials[1:])
+    assert all(t.user_attrs['fail_reason'] == 'the objective (mean of the runs) is nan'
+               for t in trials[1:])
+
+
+def test_a_study_with_no_completed_trial_writes_no_best_params(tmp_path):
+    from lidartune_ros.errors import StudyError
+    tuner, _ = _tuner(tmp_path, n_runs=1)
+    (tmp_path / 'best_params.yaml').write_text('old study: {}\n')
+    with pytest.raises(StudyError, match='no trial completed'):
+        tuner.finish()  # nothing ran
+    assert not (tmp_path / 'best_params.yaml').exists()
+    assert (tmp_path / 'trials.csv').is_file()
+
+
+def test_a_rerun_with_other_data_or_objective_is_refused_unless_asked(tmp_path):
+    tuner, _ = _tuner(tmp_path, n_runs=2, n_trials=2)
+    tuner.run(2)
+    again, _ = _tuner(tmp_path, n_runs=2, n_trials=2)  # the same definition: resumes
+    assert again.study_name == 'fake' and len(again.study.trials) == 2
+    with pytest.raises(ConfigError) as err:
+        _tuner(tmp_path, n_runs=2, aggregate='max')
+    message = str(err.value)
+    assert message.startswith("study 'fake' in sqlite:///") and 'another definition' in message
+    assert 'objective.aggregate: mean -> max' in message
+    assert '--new-study' in message and '--force-resume' in message
+    other_bag = SimpleNamespace(name='run0', offset=0.0, gt=None, stamps_ns=np.arange(2) + 7,
+                                clouds=(np.zeros(3),))  # same name, other scans
+    with pytest.raises(ConfigError, match=r'train\.run0: [0-9a-f]{16} -> [0-9a-f]{16}'):
+        Tuner(again.cfg, again.evaluator, Data([other_bag], [other_bag], []), tmp_path,
+              again.storage, 'fake')
+
+
+def test_new_study_and_force_resume(tmp_path):
+    from dataclasses import replace
+    tuner, evaluator = _tuner(tmp_path, n_runs=1, n_trials=2)
+    tuner.run(2)
+    other = replace(tuner.cfg, objective=replace(tuner.cfg.objective, aggregate='max'))
+    fresh = Tuner(other, evaluator, tuner.data, tmp_path, tuner.storage, 'fake', resume='new')
+    assert fresh.study_name == 'fake-2' and not fresh.study.trials
+    forced = Tuner(other, evaluator, tuner.data, tmp_path, tuner.storage, 'fake',
+                   resume='force')
+    assert forced.study_name == 'fake' and len(forced.study.trials) == 2
+    assert forced.study.user_attrs['definition']['objective']['aggregate'] == 'max'

@@ -91,6 +91,7 @@ def test_respawn_mode_through_the_ros_executable(tmp_path, small_bag, test_bag):
     assert [t['state'] for t in trials] == ['COMPLETE'] * 3
     assert float(trials[0]['mapping.voxel_size']) == 1.0
     assert min(float(t['value']) for t in trials) <= float(trials[0]['value'])
+    assert not list(out.glob('params_*.yaml')), 'a respawn left its params file behind'
 
 
 def test_search_space_problems_are_listed_before_any_trial(tmp_path, small_bag, test_bag):
