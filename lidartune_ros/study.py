@@ -257,16 +257,27 @@ class Tuner:
         """One trial, told to the study as COMPLETE, PRUNED or FAIL (never a penalty)."""
         with heartbeat(self.study._storage, trial):  # noqa: SLF001 - the study's storage
             try:
-                frozen = self.study.tell(trial, self.objective(trial))
+                frozen = self._tell(trial, self.objective(trial))
             except optuna.TrialPruned:
-                frozen = self.study.tell(trial, state=optuna.trial.TrialState.PRUNED)
+                frozen = self._tell(trial, state=optuna.trial.TrialState.PRUNED)
             except LidartuneError:
-                frozen = self.study.tell(trial, state=optuna.trial.TrialState.FAIL)
+                frozen = self._tell(trial, state=optuna.trial.TrialState.FAIL)
             except KeyboardInterrupt:
-                self.study.tell(trial, state=optuna.trial.TrialState.FAIL)
+                self._tell(trial, state=optuna.trial.TrialState.FAIL)
                 raise
         self._log_trial(self.study, frozen)
         self.control.trial_finished(self.study, frozen, best_trial(self.study))
+
+    def _tell(self, trial: optuna.Trial, values: Any = None,
+              state: optuna.trial.TrialState | None = None) -> optuna.trial.FrozenTrial:
+        """Tell the study; a trial another worker already failed as stale stays as it is."""
+        number = trial.number
+        frozen = self.study.tell(trial, values, state=state, skip_if_finished=True)
+        told = state or optuna.trial.TrialState.COMPLETE
+        if frozen.state != told:
+            LOG.warning('trial %d was failed as stale by another worker (its heartbeat '
+                        'stopped) and retried: this result is dropped', number)
+        return frozen
 
     # -- outputs ------------------------------------------------------------------------
     def evaluate_split(self, values: dict[str, Any], sequences: list[Sequence],

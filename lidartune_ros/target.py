@@ -192,16 +192,23 @@ class Target:
         if self.process is not None and self.process.alive():
             return
         if self.process is None:
-            patience = (min(DISCOVERY_S, self.cfg.startup_timeout_s) if self.cfg.command
-                        else self.cfg.startup_timeout_s)
-            if self.params.wait_for_services(timeout_sec=patience) and self._answers():
-                if not self.cfg.command:
+            if not self.cfg.command:
+                if self.params.wait_for_services(timeout_sec=self.cfg.startup_timeout_s) \
+                        and self._answers():
                     return
-                raise NodeError(f'{self.name} already runs on ROS_DOMAIN_ID '
-                                f'{self.env.get("ROS_DOMAIN_ID", "0")} (another tuner\'s node?); '
-                                f'target.command would share it: stop it, pick another '
-                                f'ROS_DOMAIN_ID, or empty target.command to tune that node')
+            else:
+                self.refuse_foreign_node()
         self.start()
+
+    def refuse_foreign_node(self) -> None:
+        """Raise NodeError when a node of the target's name already answers on this domain:
+        ours (started from ``target.command``) would share its name, and the trials mix."""
+        patience = min(DISCOVERY_S, self.cfg.startup_timeout_s)
+        if self.params.wait_for_services(timeout_sec=patience) and self._answers():
+            raise NodeError(f'{self.name} already runs on ROS_DOMAIN_ID '
+                            f'{self.env.get("ROS_DOMAIN_ID", "0")} (another tuner\'s node?); '
+                            f'target.command would share it: stop it, pick another '
+                            f'ROS_DOMAIN_ID, or empty target.command to tune that node')
 
     def stop(self) -> None:
         if self.process is not None:

@@ -103,6 +103,10 @@ def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
         study = replace(study, storage=node.setting('storage'))
     if node.setting('workers'):
         study = replace(study, workers=node.setting('workers'))
+    if study.workers > 1 and study.storage.startswith('journal'):
+        raise ConfigError('study.workers: journal storage records no heartbeats, so a killed '
+                          'worker\'s trial would never be retried: use sqlite:/// or '
+                          'postgresql:// for several workers')
     if study.workers > 1 and not cfg.target.command:
         raise ConfigError('study.workers: each worker starts its own node: set target.command')
     remote = bool(study.storage) and not study.storage.startswith(FILE_SCHEMES)
@@ -154,6 +158,7 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
                  len(data.train) - len(data.train_raw), len(data.test))
         target = Target(node, cfg.target, ros_environment(), out)
         if cfg.target.mode == 'respawn':
+            target.refuse_foreign_node()
             target.start()
         else:
             target.ensure_live()

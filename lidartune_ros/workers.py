@@ -6,6 +6,7 @@ global cap; heartbeats let a killed worker's trial be failed and retried by the 
 """
 
 import fcntl
+import logging
 import os
 import socket
 import subprocess
@@ -22,7 +23,9 @@ import optuna
 from optuna.storages import BaseStorage
 
 from lidartune_ros.rosenv import MAX_DOMAIN_ID, ros_environment
-from lidartune_ros.storage import HEARTBEAT_S
+from lidartune_ros.storage import HEARTBEAT_S, mask_url
+
+LOG = logging.getLogger('lidartune')
 
 WAITING, RUNNING = optuna.trial.TrialState.WAITING, optuna.trial.TrialState.RUNNING
 FAIL = optuna.trial.TrialState.FAIL
@@ -79,7 +82,11 @@ def heartbeat(storage: BaseStorage, trial: optuna.Trial) -> Iterator[None]:
 
     def beat() -> None:
         while not stop.wait(interval):
-            storage.record_heartbeat(trial_id)
+            try:
+                storage.record_heartbeat(trial_id)
+            except Exception as err:  # noqa: BLE001 - a database hiccup: beat again next time
+                LOG.warning('heartbeat of trial %d not recorded: %s', trial.number,
+                            mask_url(str(err).splitlines()[0] if str(err) else repr(err)))
 
     storage.record_heartbeat(trial_id)
     thread = threading.Thread(target=beat, daemon=True)

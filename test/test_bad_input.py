@@ -117,7 +117,8 @@ def test_some_nan_points_are_dropped_not_an_error(tmp_path, small_seq):
     assert (out / 'holes_aug0').is_dir()
 
 
-def test_a_node_of_another_tuner_is_not_shared(tmp_path, small_bag, ros_node):
+@pytest.mark.parametrize('mode', ['live', 'respawn'])
+def test_a_node_of_another_tuner_is_not_shared(tmp_path, small_bag, ros_node, mode):
     """With target.command the node is the tuner's own; one already on the domain is refused."""
     from rclpy.parameter_client import AsyncParameterClient
 
@@ -128,7 +129,8 @@ def test_a_node_of_another_tuner_is_not_shared(tmp_path, small_bag, ros_node):
         assert AsyncParameterClient(ros_node, '/kiss_icp_node').wait_for_services(30.0)
         out = tmp_path / 'out'
         url = _existing_study(out)
-        result = cli('tune', str(_config(tmp_path, small_bag)), '--out', str(out))
+        config = _config(tmp_path, small_bag, target={'mode': mode})
+        result = cli('tune', str(config), '--out', str(out))
         _fails_cleanly(result, '/kiss_icp_node already runs on ROS_DOMAIN_ID', 'target.command')
         _untouched(url)
         assert other.alive()
@@ -169,3 +171,11 @@ def test_a_trial_count_that_is_not_a_count(tmp_path, small_bag, args, needle):
     _fails_cleanly(cli('tune', str(_config(tmp_path, small_bag)), '--out', str(out), *args),
                    needle)
     _untouched(url)
+
+
+def test_several_workers_on_journal_storage_are_refused(tmp_path, small_bag):
+    journal = f'journal:///{tmp_path / "study.log"}'
+    result = cli('tune', str(_config(tmp_path, small_bag)), '--out', str(tmp_path / 'out'),
+                 '--storage', journal, '--workers', '2')
+    _fails_cleanly(result, 'study.workers: journal storage records no heartbeats')
+    assert not (tmp_path / 'study.log').exists()
