@@ -255,7 +255,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--input-topic', default='/points')
     p.add_argument('--odom-topic', default='/kiss/odometry')
     p.add_argument('--n-trials', type=int)
-    p.add_argument('--storage')
+    p.add_argument('--storage', help='study storage URL (also: $LIDARTUNE_STORAGE, '
+                                      'study.storage_file)')
     p.add_argument('--study')
     p.add_argument('--out', default='out')
     p.add_argument('--workers', type=int, help='parallel workers on this host (study.workers)')

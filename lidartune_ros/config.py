@@ -29,6 +29,7 @@ class SamplerConfig:
 class StudyConfig:
     name: str = 'lidartune'
     storage: str = ''               # default: sqlite:///<out>/study.db
+    storage_file: str = ''          # or the URL in this file (a password kept out of configs)
     n_trials: int = 128
     sampler: SamplerConfig = field(default_factory=SamplerConfig)
     pruner: str = 'none'            # none | median | wilcoxon

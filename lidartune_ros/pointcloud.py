@@ -27,6 +27,9 @@ def cloud_dtype(fields: Sequence[Any], point_step: int, is_bigendian: bool) -> n
             raise SequenceError(f'point field {field.name!r} has unknown datatype '
                                 f'{field.datatype}')
         base = np.dtype(order + _DATATYPES[field.datatype])
+        if field.offset < 0 or field.offset + base.itemsize * max(field.count, 1) > point_step:
+            raise SequenceError(f'point field {field.name!r} at offset {field.offset} does not '
+                                f'fit point_step {point_step}')
         names.append(field.name)
         formats.append(base if field.count <= 1 else (base, (field.count,)))
         offsets.append(field.offset)
@@ -39,6 +42,8 @@ def cloud_dtype(fields: Sequence[Any], point_step: int, is_bigendian: bool) -> n
 
 def cloud_to_array(msg: Any) -> np.ndarray:
     """Return the points of ``msg`` as a flat structured array; NaN/inf xyz points dropped."""
+    if msg.point_step <= 0:
+        raise SequenceError(f'point cloud has point_step {msg.point_step}: must be > 0')
     dtype = cloud_dtype(msg.fields, msg.point_step, bool(msg.is_bigendian))
     n_rows, width = int(msg.height), int(msg.width)
     data = np.frombuffer(msg.data, dtype=np.uint8)

@@ -1,6 +1,5 @@
 """The black box: the odometry node's process and its ROS parameter services."""
 
-import ctypes
 import os
 import re
 import shutil
@@ -23,8 +22,8 @@ from std_srvs.srv import Trigger
 
 from lidartune_ros.config import TargetConfig
 from lidartune_ros.errors import NodeError
+from lidartune_ros.guard import die_with_parent
 
-PR_SET_PDEATHSIG = 1
 # How long a new participant may take to discover a node already on its domain: measured
 # 0.01-1 s on an idle 2-core machine, up to 3 s with both cores busy.
 DISCOVERY_S = 5.0
@@ -64,16 +63,9 @@ def params_file(node_name: str, values: Mapping[str, Any], directory: Path) -> P
     return path
 
 
-def _die_with_parent() -> None:
-    """In the child: get SIGTERM when the tuner dies, even by SIGKILL (Linux only)."""
-    try:
-        ctypes.CDLL('libc.so.6', use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-    except OSError:
-        pass
-
-
 class NodeProcess:
-    """A node started from an argument list (never a shell), in its own process group."""
+    """A node started from an argument list (never a shell) behind :mod:`guard`: it and
+    whatever it starts die with the tuner, whichever way the tuner ends."""
 
     def __init__(self, command: Sequence[str], env: Mapping[str, str],
                  log_path: Path | None = None) -> None:
@@ -83,9 +75,10 @@ class NodeProcess:
         self.log_path = log_path
         self._log = open(log_path, 'ab') if log_path else subprocess.DEVNULL
         self._log_start = self._log.tell() if log_path else 0  # this run's part of the log
-        self.proc = subprocess.Popen([exe, *command[1:]], env=dict(env), stdin=subprocess.DEVNULL,
+        self.proc = subprocess.Popen([sys.executable, '-m', 'lidartune_ros.guard', exe,
+                                      *command[1:]], env=dict(env), stdin=subprocess.DEVNULL,
                                      stdout=self._log, stderr=subprocess.STDOUT,
-                                     start_new_session=True, preexec_fn=_die_with_parent)
+                                     start_new_session=True, preexec_fn=die_with_parent)
 
     def alive(self) -> bool:
         return self.proc.poll() is None

@@ -2,6 +2,7 @@
 
 import json
 import logging
+import os
 import signal
 import tempfile
 from dataclasses import replace
@@ -30,6 +31,8 @@ from lidartune_ros.target import Target
 from lidartune_ros.workers import FILE_SCHEMES, spawn_workers, worker_seed
 
 LOG = logging.getLogger('lidartune')
+STORAGE_ENV = 'LIDARTUNE_STORAGE'  # the storage URL, kept off command lines
+CONTROL, RUN, PAUSE, STOP = 'control', 'run', 'pause', 'stop'  # the study's steering attribute
 SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out', 'workers': 0,
             'new_study': False, 'force_resume': False, 'pool_worker': False}
 
@@ -38,21 +41,34 @@ class TunerNode(Node):
     """The tuner on the ROS graph: settings as read-only parameters, ``~/trial`` and
     ``~/best_params`` topics, ``~/stop``, ``~/pause`` and ``~/resume`` services."""
 
-    def __init__(self, overrides: dict) -> None:
-        super().__init__('lidartune_tuner')
+    def __init__(self, overrides: dict, **kwargs) -> None:
+        super().__init__('lidartune_tuner', **kwargs)
         for name, default in SETTINGS.items():  # typed by us: -p n_trials:=5.0 is an error
             value = overrides.get(name) or default
+            if name == 'storage':  # the URL may hold a password: the parameter shows it masked
+                value = self._take_override(name, value)
+                self.storage = value
+                value = mask_url(value) if isinstance(value, str) else value
             self.declare_parameter(name, value, ParameterDescriptor(read_only=True,
-                                                                    dynamic_typing=True))
+                                                                    dynamic_typing=True),
+                                   ignore_override=name == 'storage')
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                              reliability=ReliabilityPolicy.RELIABLE)
         self.trial_pub = self.create_publisher(String, '~/trial', 100)
         self.best_pub = self.create_publisher(String, '~/best_params', latched)
-        self.stopping = self.paused = False
-        self.create_service(Trigger, '~/stop', self._on_stop)
-        self.create_service(Trigger, '~/pause', lambda req, res: self._pause(True, res))
-        self.create_service(Trigger, '~/resume', lambda req, res: self._pause(False, res))
+        self.steering = RUN  # with a study: its user attribute, seen by every worker
+        self.study: optuna.Study | None = None
+        self.create_service(Trigger, '~/stop', lambda req, res: self._steer(STOP, res))
+        self.create_service(Trigger, '~/pause', lambda req, res: self._steer(PAUSE, res))
+        self.create_service(Trigger, '~/resume', lambda req, res: self._steer(RUN, res))
         self.target_name = ''
+
+    def _take_override(self, name: str, value):
+        """``-p NAME:=VALUE`` of the command line, else ``value``; nothing left declared."""
+        self.declare_parameter(name, value, ParameterDescriptor(dynamic_typing=True))
+        value = self.get_parameter(name).value
+        self.undeclare_parameter(name)
+        return value
 
     def setting(self, name: str):
         """A setting, checked against the type and range of its default."""
@@ -64,16 +80,25 @@ class TunerNode(Node):
             raise ConfigError(f'{name}: must be >= 1 (0: the config\'s value), got {value}')
         return value
 
-    def _on_stop(self, _request, response):
-        self.stopping = True
-        response.success, response.message = True, 'stopping after the running trial'
+    def steer_study(self, study: optuna.Study, reset: bool) -> None:
+        """Steer through ``study`` from now on (every worker, any host, reads it there)."""
+        self.study = study
+        if reset:  # a rerun resumes: an earlier ~/stop or ~/pause is over
+            study.set_user_attr(CONTROL, RUN)
+
+    def _steer(self, state: str, response):
+        self.steering = state
+        if self.study is not None:
+            self.study.set_user_attr(CONTROL, state)
+        response.success = True
+        response.message = {STOP: 'stopping after the running trial',
+                            PAUSE: 'paused after the running trial', RUN: 'resumed'}[state]
         return response
 
-    def _pause(self, paused: bool, response):
-        self.paused = paused
-        response.success = True
-        response.message = 'paused after the running trial' if paused else 'resumed'
-        return response
+    def _state(self) -> str:
+        if self.study is None or self.steering == STOP:
+            return self.steering
+        return self.study.user_attrs.get(CONTROL, RUN)
 
     # -- study.Control ------------------------------------------------------------------
     def trial_finished(self, study, trial, best) -> None:
@@ -87,10 +112,10 @@ class TunerNode(Node):
             self.best_pub.publish(String(data=yaml.safe_dump(params)))
 
     def hold(self) -> bool:
-        while self.paused and not self.stopping:
-            self.executor.spin_once(timeout_sec=0.1)
         self.executor.spin_once(timeout_sec=0)
-        return self.stopping
+        while (state := self._state()) == PAUSE:
+            self.executor.spin_once(timeout_sec=0.5)
+        return state == STOP
 
 
 def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
@@ -99,8 +124,10 @@ def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
         study = replace(study, n_trials=node.setting('n_trials'))
     if node.setting('study'):
         study = replace(study, name=node.setting('study'))
-    if node.setting('storage'):
-        study = replace(study, storage=node.setting('storage'))
+    node.setting('storage')  # its type
+    storage = node.storage or os.environ.get(STORAGE_ENV, '') or _read_storage_file(cfg)
+    if storage:
+        study = replace(study, storage=storage)
     if node.setting('workers'):
         study = replace(study, workers=node.setting('workers'))
     if study.workers > 1 and study.storage.startswith('journal'):
@@ -116,12 +143,27 @@ def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
     return replace(cfg, study=study)
 
 
-def worker_argv(node: TunerNode, cfg: TunerConfig, storage: str, out: Path,
-                study_name: str) -> list[str]:
-    """``lidartune tune`` arguments that make a pool worker run this same study."""
+def _read_storage_file(cfg: TunerConfig) -> str:
+    """The storage URL in ``study.storage_file`` (its first line), or ''."""
+    if not cfg.study.storage_file:
+        return ''
+    path = cfg.resolve(cfg.study.storage_file)
+    try:
+        lines = [line.strip() for line in path.read_text().splitlines() if line.strip()]
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f'study.storage_file: cannot read {path}: '
+                          f'{getattr(err, "strerror", None) or err}') from None
+    if not lines:
+        raise ConfigError(f'study.storage_file: {path} is empty')
+    return lines[0]
+
+
+def worker_argv(node: TunerNode, cfg: TunerConfig, out: Path, study_name: str) -> list[str]:
+    """``lidartune tune`` arguments that make a pool worker run this same study (the storage
+    URL goes through the environment, never a command line that ``ps`` shows)."""
     return [str(Path(node.setting('config')).resolve()), '--out', str(out),
-            '--n-trials', str(cfg.study.n_trials), '--storage', storage,
-            '--study', study_name, *(['--force-resume'] if node.setting('force_resume') else [])]
+            '--n-trials', str(cfg.study.n_trials), '--study', study_name,
+            *(['--force-resume'] if node.setting('force_resume') else [])]
 
 
 def _check_out(out: Path) -> None:
@@ -169,8 +211,10 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
                   'new' if node.setting('new_study') else 'check')
         tuner = Tuner(cfg, Evaluator(cfg, target, player), data, out, storage, cfg.study.name,
                       control=node, resume=resume)
+        node.steer_study(tuner.study, reset=not node.setting('pool_worker'))
         pool = [] if node.setting('pool_worker') else spawn_workers(
-            cfg.study.workers, worker_argv(node, cfg, storage, out, tuner.study_name), out)
+            cfg.study.workers, worker_argv(node, cfg, out, tuner.study_name), out,
+            {STORAGE_ENV: storage})
         interrupted, finished = False, False
         try:
             tuner.run(cfg.study.n_trials)
@@ -183,10 +227,12 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
                 report.write_trials_csv(out / 'trials.csv', tuner.study)
             raise
         finally:
-            for proc in pool:  # the workers stop by themselves once n_trials is reached
+            for index, proc in enumerate(pool, 1):  # they stop by themselves at n_trials
                 if not finished:
                     proc.send_signal(signal.SIGINT)
-                proc.wait()
+                if proc.wait() not in (0, 2, 130):
+                    LOG.warning('worker %d exited with code %d (see %s)', index,
+                                proc.returncode, out / f'worker{index}.log')
         if node.setting('pool_worker'):
             return 130 if interrupted else 0
         if interrupted:

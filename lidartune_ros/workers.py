@@ -22,6 +22,7 @@ from pathlib import Path
 import optuna
 from optuna.storages import BaseStorage
 
+from lidartune_ros.guard import die_with_parent
 from lidartune_ros.rosenv import MAX_DOMAIN_ID, ros_environment
 from lidartune_ros.storage import HEARTBEAT_S, mask_url
 
@@ -161,16 +162,20 @@ def worker_domain(base: int, index: int) -> int:
     return (base + index) % (MAX_DOMAIN_ID + 1)
 
 
-def spawn_workers(n_workers: int, argv: list[str], out: Path) -> list[subprocess.Popen]:
-    """Start workers 1..n-1 as ``lidartune tune ... --worker-of-pool``, one domain each."""
+def spawn_workers(n_workers: int, argv: list[str], out: Path,
+                  env: dict[str, str] | None = None) -> list[subprocess.Popen]:
+    """Start workers 1..n-1 as ``lidartune tune ... --worker-of-pool``, one domain each, in
+    process groups of their own (a Ctrl-C is the main process's to pass on), dying with it."""
     base = int(os.environ.get('ROS_DOMAIN_ID', '0'))
     exe = str(Path(sys.executable).parent / 'lidartune')
     procs = []
     for index in range(1, n_workers):
         log = open(out / f'worker{index}.log', 'ab')
         procs.append(subprocess.Popen([exe, 'tune', *argv, '--worker-of-pool'],
-                                      env=ros_environment(worker_domain(base, index)),
+                                      env={**ros_environment(worker_domain(base, index)),
+                                           **(env or {})},
                                       stdin=subprocess.DEVNULL, stdout=log,
-                                      stderr=subprocess.STDOUT))
+                                      stderr=subprocess.STDOUT, start_new_session=True,
+                                      preexec_fn=die_with_parent))
         log.close()
     return procs

@@ -84,6 +84,26 @@ NODE_COMMAND = ['lidartune', 'kiss-icp-node', '--ros-args', '-r', 'pointcloud_to
                 '-p', 'registration.max_num_threads:=1']
 
 
+def descendants(pid: int) -> list[int]:
+    """Every process below ``pid``: children, grandchildren, ..."""
+    found = subprocess.run(['pgrep', '-P', str(pid)], capture_output=True, text=True).stdout
+    children = [int(p) for p in found.split()]
+    return children + [d for child in children for d in descendants(child)]
+
+
+def alive(pids: list[int]) -> list[int]:
+    """Those of ``pids`` still running (zombies count as gone)."""
+    out = []
+    for pid in pids:
+        try:
+            state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+        except (OSError, IndexError):
+            continue
+        if state != 'Z':
+            out.append(pid)
+    return out
+
+
 def nodes_in_this_domain() -> list[int]:
     """PIDs of kiss-icp-node processes on this test process's ROS domain."""
     found = subprocess.run(['pgrep', '-f', 'kiss-icp-node'], capture_output=True, text=True)

@@ -1,5 +1,8 @@
 """Bad input to ``lidartune tune``: one line naming what and where, exit 2, the study untouched."""
 
+import shutil
+import subprocess
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -179,3 +182,14 @@ def test_several_workers_on_journal_storage_are_refused(tmp_path, small_bag):
                  '--storage', journal, '--workers', '2')
     _fails_cleanly(result, 'study.workers: journal storage records no heartbeats')
     assert not (tmp_path / 'study.log').exists()
+
+
+def test_the_storage_url_from_the_environment(tmp_path, small_bag):
+    import os
+    out = tmp_path / 'out'
+    env = {**os.environ, 'LIDARTUNE_STORAGE': 'bogus://tuner:s3cret@host/db'}
+    exe = shutil.which('lidartune') or str(Path(sys.executable).parent / 'lidartune')
+    result = subprocess.run([exe, 'tune', str(_config(tmp_path, small_bag)), '--out', str(out)],
+                            capture_output=True, text=True, timeout=120, env=env)
+    _fails_cleanly(result, 'study.storage', 'bogus://tuner:***@host/db')
+    assert 's3cret' not in result.stderr + result.stdout

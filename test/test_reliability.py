@@ -15,7 +15,7 @@ import yaml
 
 from lidartune_ros.rosenv import ros_environment
 
-from conftest import NODE_COMMAND, wait_for
+from conftest import NODE_COMMAND, alive, descendants, wait_for
 
 SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}}
 
@@ -56,11 +56,6 @@ def _n(out: Path, state: optuna.trial.TrialState) -> int:
     return 0 if study is None else len(study.get_trials(states=(state,)))
 
 
-def _children(pid: int) -> list[int]:
-    found = subprocess.run(['pgrep', '-P', str(pid)], capture_output=True, text=True).stdout
-    return [int(p) for p in found.split()]
-
-
 def _wait_mid_trial(out: Path, completed: int) -> None:
     """Until ``completed`` trials are done and the next one runs."""
     assert wait_for(lambda: _n(out, optuna.trial.TrialState.COMPLETE) >= completed, 120)
@@ -87,10 +82,19 @@ def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag, sig
     assert 'Traceback' not in log
 
 
+@pytest.fixture(scope='module')
+def long_bag(tmp_path_factory) -> Path:
+    """90 sweeps: a replay of seconds, so a kill 0.3 s into a warm trial lands in it."""
+    from lidartune_ros.bag import write_sequence
+    from lidartune_ros.simulate import simulate
+    return write_sequence(tmp_path_factory.mktemp('long') / 'long',
+                          simulate('vlp16', 'urban', 90, seed=7, name='long'))
+
+
 def test_node_killed_mid_trial_ten_times_fails_those_trials_and_the_study_goes_on(
-        tmp_path, small_bag):
+        tmp_path, long_bag):
     out, kills = tmp_path / 'out', 10
-    config = _config(tmp_path, small_bag, kills + 2)
+    config = _config(tmp_path, long_bag, kills + 2)
     data = yaml.safe_load(config.read_text())
     data['study']['max_consecutive_fails'] = 0  # else the 5th kill in a row stops the study
     config.write_text(yaml.safe_dump(data))
@@ -103,13 +107,14 @@ def test_node_killed_mid_trial_ten_times_fails_those_trials_and_the_study_goes_o
                 running = [] if study is None else study.get_trials(
                     states=(optuna.trial.TrialState.RUNNING,))
                 return bool(running) and running[0].number not in killed \
-                    and running[0].number > 0 and bool(_children(tuner.pid))  # 0: baseline
+                    and running[0].number > 0 and bool(descendants(tuner.pid))  # 0: baseline
             assert wait_for(next_trial_with_a_node, 120, 0.05), 'no trial with a node to kill'
             killed.append(_study(out).get_trials(
                 states=(optuna.trial.TrialState.RUNNING,))[0].number)
             time.sleep(0.3)  # into the trial: set-up or replay
-            for pid in _children(tuner.pid):
-                os.kill(pid, signal.SIGKILL)
+            for pid in descendants(tuner.pid):  # the node and its guard
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGKILL)
         log, _ = tuner.communicate(timeout=300)
     finally:
         tuner.kill()
@@ -160,7 +165,7 @@ def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, small_bag):
     nodes = []
     try:
         _wait_mid_trial(out, 1)
-        nodes = _children(tuner.pid)
+        nodes = descendants(tuner.pid)
         for pid in nodes:
             os.kill(pid, signal.SIGSTOP)  # alive, but silent
         log, _ = tuner.communicate(timeout=120)
@@ -184,13 +189,12 @@ def test_tuner_killed_and_started_again_retries_the_stale_trial(tmp_path, small_
     tuner = _start_tuner(config, out)
     try:
         _wait_mid_trial(out, 1)
-        nodes = _children(tuner.pid)
+        nodes = descendants(tuner.pid)
         tuner.kill()  # SIGKILL: no handler runs, the trial stays RUNNING
         tuner.wait(30)
     finally:
         tuner.kill()
-    assert wait_for(lambda: not any(Path(f'/proc/{pid}').exists() for pid in nodes), 10), \
-        'the node outlived its killed tuner'
+    assert wait_for(lambda: not alive(nodes), 10), 'the node outlived its killed tuner'
     before = _study(out)
     done = {t.number: (t.params, t.value) for t in before.trials
             if t.state == optuna.trial.TrialState.COMPLETE}

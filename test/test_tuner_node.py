@@ -64,3 +64,33 @@ def test_watch_and_stop_a_running_study(tmp_path, small_bag, ros_node):
     assert [m['number'] for m in trials] == [t.number for t in study.trials]
     assert best and 'kiss_icp_node' in best[-1]
     assert (out / 'best_params.yaml').is_file() and (out / 'summary.md').is_file()
+
+
+def test_the_storage_parameter_shows_the_url_masked():
+    import rclpy
+
+    from lidartune_ros.tuner_node import TunerNode
+    url = 'postgresql://tuner:s3cret@db-host/db'
+    context = rclpy.Context()
+    context.init(args=['--ros-args', '-p', f'storage:={url}'])  # as `ros2 run ... -p` gives it
+    try:
+        for overrides in ({}, {'storage': url}):  # -p storage:=URL, lidartune tune --storage
+            node = TunerNode(overrides, context=context)
+            try:
+                assert node.get_parameter('storage').value == 'postgresql://tuner:***@db-host/db'
+                assert node.storage == url  # what the study opens
+                assert node.describe_parameter('storage').read_only
+            finally:
+                node.destroy_node()
+    finally:
+        context.try_shutdown()
+
+
+def test_workers_get_the_storage_url_through_the_environment_only(tmp_path):
+    from types import SimpleNamespace
+
+    from lidartune_ros.config import parse_config
+    from lidartune_ros.tuner_node import worker_argv
+    node = SimpleNamespace(setting=lambda name: {'config': 'c.yaml', 'force_resume': False}[name])
+    argv = worker_argv(node, parse_config({'data': {'train': ['a']}}), tmp_path, 'study')
+    assert '--storage' not in argv and not any('s3cret' in a for a in argv)

@@ -13,7 +13,7 @@ import yaml
 from lidartune_ros.rosenv import ros_environment
 from lidartune_ros.storage import mask_url
 
-from conftest import NODE_COMMAND, wait_for
+from conftest import NODE_COMMAND, alive, descendants, wait_for
 
 POSTGRES = 'postgresql+psycopg2://postgres@127.0.0.1:5432/test'
 COMPLETE, FAIL = optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL
@@ -113,3 +113,58 @@ def test_worker_killed_mid_trial_is_failed_stale_and_retried(tmp_path, small_bag
     assert retries[0].system_attrs['failed_trial'] == failed[0].number
     assert retries[0].params == failed[0].params and retries[0].state == COMPLETE
     assert len(study.get_trials(states=(COMPLETE,))) == 14
+
+
+def _workers_busy(config: Path, storage: str, proc: subprocess.Popen) -> bool:
+    """A worker (not the main process) has started a trial."""
+    try:
+        trials = _load(config, storage).trials
+    except KeyError:  # study not created yet
+        return False
+    return any(not t.user_attrs.get('worker', '').endswith(f':{proc.pid}') for t in trials
+               if 'worker' in t.user_attrs)
+
+
+def test_sigkill_of_the_main_process_leaves_no_process_behind(tmp_path, small_bag):
+    storage = f'sqlite:///{tmp_path / "shared.db"}'
+    config, out = _config(tmp_path, small_bag, 40, 2), tmp_path / 'out'
+    proc = _tune(config, out, storage)
+    try:
+        assert wait_for(lambda: _workers_busy(config, storage, proc), 120, 0.2)
+        below = descendants(proc.pid)  # its node, the worker, the worker's node, their guards
+        assert len(below) >= 5, below
+        proc.kill()
+        proc.wait(30)
+    finally:
+        proc.kill()
+    assert wait_for(lambda: not alive(below), 20), f'left behind: {alive(below)}'
+
+
+def test_stop_and_pause_reach_every_worker(tmp_path, small_bag, ros_node):
+    from std_srvs.srv import Trigger
+    storage = f'sqlite:///{tmp_path / "shared.db"}'
+    config, out = _config(tmp_path, small_bag, 200, 2), tmp_path / 'out'
+    proc = _tune(config, out, storage)
+    clients = {name: ros_node.create_client(Trigger, f'/lidartune_tuner/{name}')
+               for name in ('stop', 'pause')}
+
+    def call(name: str) -> None:
+        assert clients[name].wait_for_service(timeout_sec=30.0)
+        future = clients[name].call_async(Trigger.Request())
+        assert wait_for(lambda: ros_node.executor.spin_once(timeout_sec=0.05) or future.done(),
+                        30, 0)
+    try:
+        assert wait_for(lambda: _workers_busy(config, storage, proc), 120, 0.2)
+        call('pause')
+        assert wait_for(lambda: not _load(config, storage).get_trials(
+            states=(optuna.trial.TrialState.RUNNING,)), 60, 0.2), 'a worker kept going'
+        paused = len(_load(config, storage).trials)
+        assert not wait_for(lambda: len(_load(config, storage).trials) > paused, 8, 0.5)
+        call('stop')
+        log, _ = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, log[-3000:]
+    study = _load(config, storage)
+    assert len(study.trials) == paused < 200  # stopped where it was paused
+    assert (out / 'best_params.yaml').is_file()
