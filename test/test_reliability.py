@@ -277,3 +277,27 @@ def test_a_baseline_whose_node_dies_stops_the_study_naming_the_node_log(tmp_path
     assert last.startswith('lidartune: error: the baseline (trial 0') and 'node died' in last
     assert f'(see {out / "node.log"}: SOPHUS_ENSURE failed: SO3::exp failed!' in last
     assert len(_study(out).trials) == 1  # not every trial run into the same failure
+
+
+LAUNCHER = """
+import subprocess, sys
+sys.exit(subprocess.call(sys.argv[1:]))  # a launcher, as `ros2 run` is: the node a grandchild
+"""
+
+
+def test_a_node_behind_a_launcher_dies_with_its_killed_tuner(tmp_path, small_bag):
+    launcher = tmp_path / 'launcher.py'
+    launcher.write_text(LAUNCHER)
+    config = _config(tmp_path, small_bag, 50, command=[sys.executable, str(launcher),
+                                                      *NODE_COMMAND])
+    out = tmp_path / 'out'
+    tuner = _start_tuner(config, out)
+    try:
+        _wait_mid_trial(out, 1)
+        below = descendants(tuner.pid)  # guard, launcher, node
+        assert len(below) >= 3, below
+        tuner.kill()
+        tuner.wait(30)
+    finally:
+        tuner.kill()
+    assert wait_for(lambda: not alive(below), 15), f'left behind: {alive(below)}'
