@@ -22,6 +22,19 @@ def mask_url(url: str) -> str:
     return _QUERY_SECRET.sub(r'\1***', _USERINFO.sub(r'\1***@', url))
 
 
+def driver_url(url: str) -> str:
+    """``postgresql://`` on the installed driver: SQLAlchemy 2.1 takes psycopg 3 for it, the
+    lock file installs psycopg2, so the documented form is mapped to ``postgresql+psycopg2``
+    unless psycopg 3 is there. Explicit drivers (``postgresql+...://``) stay as given."""
+    if not url.startswith('postgresql://'):
+        return url
+    try:
+        import psycopg  # noqa: F401 - SQLAlchemy's default driver for postgresql://
+    except ImportError:
+        return 'postgresql+psycopg2://' + url[len('postgresql://'):]
+    return url
+
+
 def scan_rate_constraint(trial: optuna.trial.FrozenTrial) -> tuple[float]:
     """<= 0 when the node kept up with ``objective.min_scans_per_s`` (set by the objective)."""
     return (trial.user_attrs.get('scan_rate_violation', 0.0),)
@@ -56,6 +69,7 @@ def make_storage(url: str) -> optuna.storages.BaseStorage:
         from optuna.storages.journal import JournalFileBackend
         return optuna.storages.JournalStorage(JournalFileBackend(url[len('journal:///'):]))
     kwargs = {'connect_args': {'timeout': 60}} if url.startswith('sqlite') else {}
+    url = driver_url(url)
     with warnings.catch_warnings():
         warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
         return optuna.storages.RDBStorage(

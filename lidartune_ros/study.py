@@ -40,6 +40,7 @@ from lidartune_ros.space import (
 )
 from lidartune_ros.stop_rules import why_stop
 from lidartune_ros.storage import open_study
+from lidartune_ros.target import as_declared
 from lidartune_ros.trajectory import write_tum
 from lidartune_ros.workers import TrialGate, counted_trials, heartbeat, run_shared, worker_id
 
@@ -280,6 +281,11 @@ class Tuner:
         return frozen
 
     # -- outputs ------------------------------------------------------------------------
+    def ros_params(self, trial: optuna.trial.FrozenTrial) -> dict[str, Any]:
+        """``fixed`` plus the trial's values, each in the type the node declares."""
+        return {name: as_declared(value, getattr(self.node_info.get(name), 'type', None))
+                for name, value in {**self.cfg.fixed, **trial.params}.items()}
+
     def evaluate_split(self, values: dict[str, Any], sequences: list[Sequence],
                        ) -> list[SequenceScore | LidartuneError]:
         """Each sequence's score with ``values``, or what ended its run (diverged, ...)."""
@@ -302,7 +308,7 @@ class Tuner:
                              f'{self.out / "trials.csv"} has each trial\'s fail_reason')
         best = dict(chosen.params)
         report.write_best_params(self.out / 'best_params.yaml', self.evaluator.target.name,
-                                 {**self.cfg.fixed, **best})
+                                 self.ros_params(chosen))
         rows, failures = [], {}
         for split, seqs in (('train', self.data.train_raw), ('test', self.data.test)):
             if not seqs:

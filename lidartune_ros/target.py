@@ -45,6 +45,16 @@ class ParamInfo:
     description: str = ''
 
 
+def as_declared(value: Any, kind: str | None) -> Any:
+    """``value`` as a parameter of type ``kind`` (``double``: 100 -> 100.0, which rclcpp
+    requires), numpy scalars as Python ones."""
+    if hasattr(value, 'item'):
+        value = value.item()
+    if kind == 'double' and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
 def find_executable(name: str) -> str | None:
     """``name`` on PATH, or beside this interpreter (an un-activated venv)."""
     found = shutil.which(name)
@@ -52,6 +62,17 @@ def find_executable(name: str) -> str | None:
         return found
     local = Path(sys.executable).parent / name
     return str(local) if local.is_file() and os.access(local, os.X_OK) else None
+
+
+def resolve_command(command: Sequence[str]) -> list[str] | None:
+    """``command`` with its executable found; ``lidartune`` is this package itself
+    (``python -m lidartune_ros``) where no script of that name is installed (colcon)."""
+    exe = find_executable(command[0])
+    if exe is not None:
+        return [exe, *command[1:]]
+    if command[0] == 'lidartune':
+        return [sys.executable, '-m', 'lidartune_ros', *command[1:]]
+    return None
 
 
 def params_file(node_name: str, values: Mapping[str, Any], directory: Path) -> Path:
@@ -69,14 +90,14 @@ class NodeProcess:
 
     def __init__(self, command: Sequence[str], env: Mapping[str, str],
                  log_path: Path | None = None) -> None:
-        exe = find_executable(command[0])
-        if exe is None:
+        resolved = resolve_command(command)
+        if resolved is None:
             raise NodeError(f'target.command: {command[0]!r} not found on PATH')
         self.log_path = log_path
         self._log = open(log_path, 'ab') if log_path else subprocess.DEVNULL
         self._log_start = self._log.tell() if log_path else 0  # this run's part of the log
-        self.proc = subprocess.Popen([sys.executable, '-m', 'lidartune_ros.guard', exe,
-                                      *command[1:]], env=dict(env), stdin=subprocess.DEVNULL,
+        self.proc = subprocess.Popen([sys.executable, '-m', 'lidartune_ros.guard', *resolved],
+                                     env=dict(env), stdin=subprocess.DEVNULL,
                                      stdout=self._log, stderr=subprocess.STDOUT,
                                      start_new_session=True, preexec_fn=die_with_parent)
 
@@ -265,9 +286,4 @@ class Target:
 
     def ros_value(self, name: str, value: Any) -> Any:
         """``value`` in the type the node declares for ``name`` (YAML 100 -> 100.0)."""
-        if hasattr(value, 'item'):  # numpy scalars
-            value = value.item()
-        kind = self.types.get(name)
-        if kind == 'double' and isinstance(value, int) and not isinstance(value, bool):
-            return float(value)
-        return value
+        return as_declared(value, self.types.get(name))

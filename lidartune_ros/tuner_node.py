@@ -62,6 +62,7 @@ class TunerNode(Node):
         self.create_service(Trigger, '~/pause', lambda req, res: self._steer(PAUSE, res))
         self.create_service(Trigger, '~/resume', lambda req, res: self._steer(RUN, res))
         self.target_name = ''
+        self.params_of = lambda trial: dict(trial.params)  # the tuner's: typed, fixed included
 
     def _take_override(self, name: str, value):
         """``-p NAME:=VALUE`` of the command line, else ``value``; nothing left declared."""
@@ -108,7 +109,7 @@ class TunerNode(Node):
                'best_value': None if best is None else best.values[0]}
         self.trial_pub.publish(String(data=json.dumps(msg)))
         if best is not None and best.number == trial.number:
-            params = {self.target_name.lstrip('/'): {'ros__parameters': dict(best.params)}}
+            params = {self.target_name.lstrip('/'): {'ros__parameters': self.params_of(best)}}
             self.best_pub.publish(String(data=yaml.safe_dump(params)))
 
     def hold(self) -> bool:
@@ -116,6 +117,24 @@ class TunerNode(Node):
         while (state := self._state()) == PAUSE:
             self.executor.spin_once(timeout_sec=0.5)
         return state == STOP
+
+
+class RosoutHandler(logging.Handler):
+    """The tuner's log lines through its rclpy logger too: ``ros2 topic echo /rosout``."""
+
+    def __init__(self, node: Node) -> None:
+        super().__init__()
+        self.logger = node.get_logger()
+
+    def emit(self, record: logging.LogRecord) -> None:
+        level = ('fatal' if record.levelno >= logging.CRITICAL else 'error'
+                 if record.levelno >= logging.ERROR else 'warning'
+                 if record.levelno >= logging.WARNING else 'info'
+                 if record.levelno >= logging.INFO else 'debug')
+        try:
+            getattr(self.logger, level)(self.format(record))
+        except Exception:  # noqa: BLE001 - a context already shut down: the terminal has it
+            self.handleError(record)
 
 
 def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
@@ -182,10 +201,14 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
     # when started with SIGINT ignored, as bash starts background jobs; rclpy's own handler
     # would shut its context under the running trial instead.
     signal.signal(signal.SIGINT, signal.default_int_handler)
+    # our log lines go to /rosout through the node's logger, but once on the terminal
+    args = [*(args or []), '--ros-args', '--disable-stdout-logs']
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = TunerNode(overrides or {})
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    rosout = RosoutHandler(node)
+    LOG.addHandler(rosout)
     target = None
     try:
         if not node.setting('config'):
@@ -212,6 +235,7 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
         tuner = Tuner(cfg, Evaluator(cfg, target, player), data, out, storage, cfg.study.name,
                       control=node, resume=resume)
         node.steer_study(tuner.study, reset=not node.setting('pool_worker'))
+        node.params_of = tuner.ros_params
         pool = [] if node.setting('pool_worker') else spawn_workers(
             cfg.study.workers, worker_argv(node, cfg, out, tuner.study_name), out,
             {STORAGE_ENV: storage})
@@ -244,5 +268,6 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
     finally:
         if target is not None:
             target.stop()
+        LOG.removeHandler(rosout)
         node.destroy_node()
         rclpy.try_shutdown()

@@ -24,7 +24,7 @@ from optuna.storages import BaseStorage
 
 from lidartune_ros.guard import die_with_parent
 from lidartune_ros.rosenv import MAX_DOMAIN_ID, ros_environment
-from lidartune_ros.storage import HEARTBEAT_S, mask_url
+from lidartune_ros.storage import HEARTBEAT_S, driver_url, mask_url
 
 LOG = logging.getLogger('lidartune')
 
@@ -44,7 +44,7 @@ class TrialGate:
         self._path: Path | None = None
         if url.startswith('postgresql'):
             import sqlalchemy
-            self._engine = sqlalchemy.create_engine(url, pool_pre_ping=True)
+            self._engine = sqlalchemy.create_engine(driver_url(url), pool_pre_ping=True)
         for scheme in FILE_SCHEMES:  # a lock file beside the storage's file
             if url.startswith(scheme):
                 self._path = Path(url[len(scheme):] + '.gate')  # not .lock: the journal's own
@@ -167,11 +167,11 @@ def spawn_workers(n_workers: int, argv: list[str], out: Path,
     """Start workers 1..n-1 as ``lidartune tune ... --worker-of-pool``, one domain each, in
     process groups of their own (a Ctrl-C is the main process's to pass on), dying with it."""
     base = int(os.environ.get('ROS_DOMAIN_ID', '0'))
-    exe = str(Path(sys.executable).parent / 'lidartune')
     procs = []
     for index in range(1, n_workers):
         log = open(out / f'worker{index}.log', 'ab')
-        procs.append(subprocess.Popen([exe, 'tune', *argv, '--worker-of-pool'],
+        procs.append(subprocess.Popen([sys.executable, '-m', 'lidartune_ros', 'tune', *argv,
+                                       '--worker-of-pool'],
                                       env={**ros_environment(worker_domain(base, index)),
                                            **(env or {})},
                                       stdin=subprocess.DEVNULL, stdout=log,

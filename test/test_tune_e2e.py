@@ -62,11 +62,11 @@ def test_live_mode_tunes_resumes_and_writes_loadable_best_params(tmp_path, small
     # best_params.yaml is a params file the node loads
     params = yaml.safe_load((out / 'best_params.yaml').read_text())
     values = params['kiss_icp_node']['ros__parameters']
+    assert values['data.max_range'] == 100.0 and isinstance(values['data.max_range'], float)
     target = Target(ros_node, TargetConfig(command=NODE_COMMAND), ros_environment(), tmp_path)
     try:
-        target.start()
+        target.start(values)  # as written: types unknown to the Target, the file's own
         target.describe()
-        target.start(values)
         target.verify(values)
     finally:
         target.stop()

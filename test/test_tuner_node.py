@@ -26,6 +26,7 @@ def test_watch_and_stop_a_running_study(tmp_path, small_bag, ros_node):
     cfg = {'study': {'name': 'watched', 'n_trials': 40, 'sampler': {'type': 'random'}},
            'target': {'node': '/kiss_icp_node', 'command': NODE_COMMAND},
            'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}},
+           'fixed': {'data.max_range': 100},
            'data': {'train': [str(small_bag)]}, 'objective': {'metric': 'rpe'}}
     config = tmp_path / 'watched.yaml'
     config.write_text(yaml.safe_dump(cfg))
@@ -37,6 +38,10 @@ def test_watch_and_stop_a_running_study(tmp_path, small_bag, ros_node):
                          reliability=ReliabilityPolicy.RELIABLE)
     ros_node.create_subscription(String, '/lidartune_tuner/best_params',
                                  lambda m: best.append(yaml.safe_load(m.data)), latched)
+    from rcl_interfaces.msg import Log
+    rosout: list[str] = []
+    ros_node.create_subscription(Log, '/rosout', lambda m: rosout.append(m.msg)
+                                 if m.name == 'lidartune_tuner' else None, 100)
     exe = str(Path(sys.executable).parent / 'lidartune')
     proc = subprocess.Popen([exe, 'tune', str(config), '--out', str(out), '--n-trials', '40'],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -63,6 +68,9 @@ def test_watch_and_stop_a_running_study(tmp_path, small_bag, ros_node):
     assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
     assert [m['number'] for m in trials] == [t.number for t in study.trials]
     assert best and 'kiss_icp_node' in best[-1]
+    assert best[-1]['kiss_icp_node']['ros__parameters']['data.max_range'] == 100.0  # fixed too
+    assert any(line.startswith('trial 0 COMPLETE') for line in rosout), rosout[:5]
+    assert '[INFO]' not in log  # once on the terminal: ours, not rclpy's copy
     assert (out / 'best_params.yaml').is_file() and (out / 'summary.md').is_file()
 
 

@@ -11,18 +11,18 @@ import pytest
 import yaml
 
 from lidartune_ros.rosenv import ros_environment
-from lidartune_ros.storage import mask_url
+from lidartune_ros.storage import driver_url, mask_url
 
 from conftest import NODE_COMMAND, alive, descendants, wait_for
 
-POSTGRES = 'postgresql+psycopg2://postgres@127.0.0.1:5432/test'
+POSTGRES = 'postgresql://postgres@127.0.0.1:5432/test'  # the README's form
 COMPLETE, FAIL = optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL
 
 
 def _postgres_or_skip() -> str:
     import sqlalchemy
     try:
-        with sqlalchemy.create_engine(POSTGRES).connect():
+        with sqlalchemy.create_engine(driver_url(POSTGRES)).connect():
             return POSTGRES
     except Exception as err:  # noqa: BLE001
         pytest.skip(f'no PostgreSQL on 127.0.0.1:5432 ({type(err).__name__}); .ci/run starts it')
@@ -58,7 +58,7 @@ def _tune(config: Path, out: Path, storage: str) -> subprocess.Popen:
 
 def _load(config: Path, storage: str) -> optuna.Study:
     name = yaml.safe_load(config.read_text())['study']['name']
-    return optuna.load_study(study_name=name, storage=storage)
+    return optuna.load_study(study_name=name, storage=driver_url(storage))
 
 
 def test_three_workers_share_one_study_exactly(tmp_path, small_bag, storage):
