@@ -101,3 +101,17 @@ def test_bad_input_one_line_exit_2(tmp_path, small_bag, small_seq, case):
                      str(tmp_path / 'gt.tum'))
         _one_error_line(result, 'empty')
     assert not out.exists() or not any(out.iterdir()), 'partial output left behind'
+
+
+def test_the_package_runs_as_a_module_where_no_lidartune_script_is_installed(monkeypatch):
+    import subprocess
+    import sys
+
+    from lidartune_ros import target
+    result = subprocess.run([sys.executable, '-m', 'lidartune_ros', '--version'],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0 and result.stdout.startswith('lidartune ')
+    monkeypatch.setattr(target, 'find_executable', lambda name: None)  # colcon: not on PATH
+    assert target.resolve_command(['lidartune', 'kiss-icp-node']) == [
+        sys.executable, '-m', 'lidartune_ros', 'kiss-icp-node']
+    assert target.resolve_command(['no-such-node']) is None
