@@ -193,3 +193,15 @@ def test_the_storage_url_from_the_environment(tmp_path, small_bag):
                             capture_output=True, text=True, timeout=120, env=env)
     _fails_cleanly(result, 'study.storage', 'bogus://tuner:***@host/db')
     assert 's3cret' not in result.stderr + result.stdout
+
+
+def test_the_storage_url_from_a_file(tmp_path, small_bag):
+    secret = tmp_path / 'storage.url'
+    secret.write_text('\nbogus://tuner:s3cret@host/db\n')
+    config = _config(tmp_path, small_bag, study={'storage_file': str(secret)})
+    result = cli('tune', str(config), '--out', str(tmp_path / 'out'))
+    _fails_cleanly(result, 'study.storage', 'bogus://tuner:***@host/db')
+    assert 's3cret' not in result.stderr + result.stdout
+    secret.write_text('')
+    _fails_cleanly(cli('tune', str(config), '--out', str(tmp_path / 'out')),
+                   'study.storage_file:', 'is empty')

@@ -168,3 +168,25 @@ def test_stop_and_pause_reach_every_worker(tmp_path, small_bag, ros_node):
     study = _load(config, storage)
     assert len(study.trials) == paused < 200  # stopped where it was paused
     assert (out / 'best_params.yaml').is_file()
+
+
+def test_a_heartbeat_survives_a_database_error(monkeypatch):
+    import threading
+
+    from lidartune_ros import workers
+    beats, failed_once = [], threading.Event()
+
+    class Flaky:
+        def get_heartbeat_interval(self) -> float:
+            return 0.05
+
+        def record_heartbeat(self, trial_id: int) -> None:
+            if beats and not failed_once.is_set():
+                failed_once.set()
+                raise RuntimeError('server closed the connection unexpectedly')
+            beats.append(trial_id)
+
+    trial = type('T', (), {'_trial_id': 7, 'number': 3})()
+    with workers.heartbeat(Flaky(), trial):
+        assert wait_for(lambda: len(beats) >= 4, 5, 0.01)  # beating on after the error
+    assert failed_once.is_set() and set(beats) == {7}
