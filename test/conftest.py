@@ -104,6 +104,15 @@ def alive(pids: list[int]) -> list[int]:
     return out
 
 
+def sigkill_leaves_nothing(proc: subprocess.Popen, at_least: int, timeout: float = 20) -> None:
+    """SIGKILL ``proc``; every process below it (``at_least`` of them) must end by itself."""
+    below = descendants(proc.pid)
+    assert len(below) >= at_least, below
+    proc.kill()
+    proc.wait(30)
+    assert wait_for(lambda: not alive(below), timeout), f'left behind: {alive(below)}'
+
+
 def nodes_in_this_domain() -> list[int]:
     """PIDs of kiss-icp-node processes on this test process's ROS domain."""
     found = subprocess.run(['pgrep', '-f', 'kiss-icp-node'], capture_output=True, text=True)

@@ -15,7 +15,7 @@ import yaml
 
 from lidartune_ros.rosenv import ros_environment
 
-from conftest import NODE_COMMAND, alive, descendants, wait_for
+from conftest import NODE_COMMAND, alive, descendants, sigkill_leaves_nothing, wait_for
 
 SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}}
 
@@ -294,10 +294,6 @@ def test_a_node_behind_a_launcher_dies_with_its_killed_tuner(tmp_path, small_bag
     tuner = _start_tuner(config, out)
     try:
         _wait_mid_trial(out, 1)
-        below = descendants(tuner.pid)  # guard, launcher, node
-        assert len(below) >= 3, below
-        tuner.kill()
-        tuner.wait(30)
+        sigkill_leaves_nothing(tuner, 3)  # guard, launcher, node
     finally:
         tuner.kill()
-    assert wait_for(lambda: not alive(below), 15), f'left behind: {alive(below)}'

@@ -13,7 +13,7 @@ import yaml
 from lidartune_ros.rosenv import ros_environment
 from lidartune_ros.storage import driver_url, mask_url
 
-from conftest import NODE_COMMAND, alive, descendants, wait_for
+from conftest import NODE_COMMAND, sigkill_leaves_nothing, wait_for
 
 POSTGRES = 'postgresql://postgres@127.0.0.1:5432/test'  # the README's form
 COMPLETE, FAIL = optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL
@@ -131,13 +131,9 @@ def test_sigkill_of_the_main_process_leaves_no_process_behind(tmp_path, small_ba
     proc = _tune(config, out, storage)
     try:
         assert wait_for(lambda: _workers_busy(config, storage, proc), 120, 0.2)
-        below = descendants(proc.pid)  # its node, the worker, the worker's node, their guards
-        assert len(below) >= 5, below
-        proc.kill()
-        proc.wait(30)
+        sigkill_leaves_nothing(proc, 5)  # its node, the worker, the worker's node, guards
     finally:
         proc.kill()
-    assert wait_for(lambda: not alive(below), 20), f'left behind: {alive(below)}'
 
 
 def test_stop_and_pause_reach_every_worker(tmp_path, small_bag, ros_node):
