@@ -54,13 +54,14 @@ def test_genz_node_describes_its_space_and_tracks(ros_node, tmp_path, small_seq)
         target.stop()
 
 
-def test_tuner_tunes_genz_icp(tmp_path, small_bag):
+def test_tuner_tunes_genz_icp(tmp_path, small_bag, ros_node):
     cfg = {'study': {'name': 'genz', 'n_trials': 3, 'sampler': {'type': 'random', 'seed': 0}},
            'target': {'node': '/genz_icp_node', 'command': COMMAND,
                       'odom_topic': '/genz/odometry'},
            'parameters': {'mapping.planarity_threshold': {'type': 'float', 'low': 0.05,
                                                           'high': 0.5, 'log': True},
                           'mapping.voxel_size': {'type': 'float', 'low': 0.2, 'high': 1.0}},
+           'fixed': {'mapping.map_cleanup_radius': 100},  # an int for a double parameter
            'data': {'train': [str(small_bag)]}, 'objective': {'metric': 'rpe'}}
     config = tmp_path / 'genz.yaml'
     config.write_text(yaml.safe_dump(cfg))
@@ -71,4 +72,15 @@ def test_tuner_tunes_genz_icp(tmp_path, small_bag):
     assert [t.state for t in study.trials] == [optuna.trial.TrialState.COMPLETE] * 3
     assert study.trials[0].params == {'mapping.planarity_threshold': 0.2,
                                       'mapping.voxel_size': 0.3}  # the node's own defaults
-    assert 'genz_icp_node' in (out / 'best_params.yaml').read_text()
+    values = yaml.safe_load((out / 'best_params.yaml').read_text())['genz_icp_node'][
+        'ros__parameters']
+    assert values['mapping.map_cleanup_radius'] == 100.0
+    assert isinstance(values['mapping.map_cleanup_radius'], float)  # typed as declared
+    target = Target(ros_node, TargetConfig(node='/genz_icp_node', command=COMMAND),
+                    ros_environment(), tmp_path)
+    try:
+        target.start(values)  # --params-file best_params' values, as written
+        target.describe()
+        target.verify(values)
+    finally:
+        target.stop()
