@@ -127,12 +127,18 @@ class RosoutHandler(logging.Handler):
         self.logger = node.get_logger()
 
     def emit(self, record: logging.LogRecord) -> None:
-        level = ('fatal' if record.levelno >= logging.CRITICAL else 'error'
-                 if record.levelno >= logging.ERROR else 'warning'
-                 if record.levelno >= logging.WARNING else 'info'
-                 if record.levelno >= logging.INFO else 'debug')
+        # one call site per severity: rclpy keys its log contexts by the calling line and
+        # refuses another severity from the same line
+        text = self.format(record)
         try:
-            getattr(self.logger, level)(self.format(record))
+            if record.levelno >= logging.ERROR:
+                self.logger.error(text)
+            elif record.levelno >= logging.WARNING:
+                self.logger.warning(text)
+            elif record.levelno >= logging.INFO:
+                self.logger.info(text)
+            else:
+                self.logger.debug(text)
         except Exception:  # noqa: BLE001 - a context already shut down: the terminal has it
             self.handleError(record)
 
