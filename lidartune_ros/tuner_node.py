@@ -139,8 +139,8 @@ class RosoutHandler(logging.Handler):
                 self.logger.info(text)
             else:
                 self.logger.debug(text)
-        except Exception:  # noqa: BLE001 - a context already shut down: the terminal has it
-            self.handleError(record)
+        except Exception:  # noqa: BLE001, S110 - e.g. a context shut down: the terminal has it
+            pass
 
 
 def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
