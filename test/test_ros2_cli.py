@@ -1,0 +1,75 @@
+"""What a ROS user types: a colcon build of this package, then ``ros2 run``, ``ros2 param``,
+``ros2 topic`` and ``ros2 service`` (the real ros2cli of ``../shared/ros2cli``)."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import optuna
+import pytest
+import yaml
+
+from lidartune_ros.rosenv import ros_environment
+
+ROOT = Path(__file__).resolve().parents[1]
+ROS2 = ROOT.parent / 'shared' / 'ros2cli' / 'ros2'
+pytestmark = pytest.mark.skipif(not ROS2.is_file(), reason='no ../shared/ros2cli')
+
+
+@pytest.fixture(scope='module')
+def workspace(tmp_path_factory) -> Path:
+    """This package built by colcon into a fresh workspace; returns its install/."""
+    colcon = shutil.which('colcon') or str(Path(sys.executable).parent / 'colcon')
+    if not Path(colcon).is_file():
+        pytest.skip('colcon is not installed (colcon-common-extensions)')
+    ws = tmp_path_factory.mktemp('ws')
+    subprocess.run([colcon, '--log-base', str(ws / 'log'), 'build', '--paths', str(ROOT),
+                    '--build-base', str(ws / 'build'), '--install-base', str(ws / 'install')],
+                   check=True, capture_output=True, cwd=ws, timeout=300)
+    return ws / 'install'
+
+
+def _user_shell(install: Path, *command: str, **kwargs) -> subprocess.Popen:
+    """``command`` as a user runs it: setup.bash sourced, no venv on PATH, our loopback."""
+    script = f'source {install}/setup.bash && export PATH=/usr/bin:/bin && exec "$@"'
+    env = {**ros_environment(), 'ROS2_PYTHON': sys.executable}
+    return subprocess.Popen(['bash', '-c', script, 'ros2', str(ROS2), *command], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            **kwargs)
+
+
+def _ros2(install: Path, *command: str, timeout: float = 120) -> str:
+    proc = _user_shell(install, *command)
+    out, _ = proc.communicate(timeout=timeout)
+    assert proc.returncode == 0, out[-2000:]
+    return out
+
+
+def test_ros2_run_the_tuner_with_workers_watch_and_stop_it(workspace, tmp_path, small_bag):
+    config, out = tmp_path / 'tuner.yaml', tmp_path / 'out'
+    config.write_text(yaml.safe_dump({
+        'study': {'name': 'ros2cli', 'sampler': {'type': 'random', 'seed': 0}},
+        'target': {'command': ['lidartune', 'kiss-icp-node', '--ros-args', '-r',
+                               'pointcloud_topic:=/points', '-p',
+                               'registration.max_num_threads:=1']},  # no lidartune on PATH
+        'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}},
+        'data': {'train': [str(small_bag)]}, 'objective': {'metric': 'rpe'}}))
+    tuner = _user_shell(workspace, 'run', 'lidartune_ros', 'tuner', '--ros-args',
+                        '-p', f'config:={config}', '-p', f'out:={out}',
+                        '-p', 'n_trials:=60', '-p', 'workers:=2')
+    try:
+        trial = _ros2(workspace, 'topic', 'echo', '--once', '--no-daemon',
+                      '/lidartune_tuner/trial', 'std_msgs/msg/String', timeout=180)
+        assert '"number": ' in trial and '"state": ' in trial
+        assert 'Integer value is: 60' in _ros2(workspace, 'param', 'get', '--no-daemon',
+                                               '/lidartune_tuner', 'n_trials')
+        assert 'success=True' in _ros2(workspace, 'service', 'call', '/lidartune_tuner/stop',
+                                       'std_srvs/srv/Trigger')
+        log, _ = tuner.communicate(timeout=180)
+    finally:
+        tuner.kill()
+    assert tuner.returncode == 0, log[-3000:]
+    study = optuna.load_study(study_name='ros2cli', storage=f'sqlite:///{out / "study.db"}')
+    assert 1 <= len(study.trials) < 60
+    assert (out / 'worker1.log').is_file() and (out / 'best_params.yaml').is_file()
