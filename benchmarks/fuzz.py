@@ -22,6 +22,7 @@ def main() -> None:
     import test_fuzz
     failures = 0
     for target in (test_fuzz.test_config_loader_raises_only_config_errors,
+                   test_fuzz.test_each_config_key_alone_raises_only_config_errors,
                    test_fuzz.test_pointcloud_decoding_raises_only_our_errors):
         try:
             target()

@@ -128,11 +128,12 @@ def read_sequence(path: Path | str, cloud_topic: str = '/points',
 def _read_gt(reader: AnyReader, path: Path, source: GroundTruthSource,
              lidar_frame: str) -> Trajectory | None:
     """The ground truth of ``source`` in the LiDAR frame (file, then /tf, then a topic)."""
-    body = source.body_frame
+    body, tree = source.body_frame, None
     if source.file:
         gt = read_gt_file(source)
     elif source.tf:
-        gt = read_tf_tree(reader, path).lookup(*source.tf)
+        tree = read_tf_tree(reader, path)
+        gt = tree.lookup(*source.tf)
         body = body or source.tf[1]
     elif source.optional and not any(c.topic == source.topic for c in reader.connections):
         return None
@@ -146,7 +147,8 @@ def _read_gt(reader: AnyReader, path: Path, source: GroundTruthSource,
         if not body:
             raise SequenceError(f'{path}: ground_truth.lidar_to_body: which frame is the body? '
                                 f'set ground_truth.lidar_to_body.body_frame')
-        mount = read_tf_tree(reader, path).lookup(body, lidar_frame, static_only=True).poses[0]
+        tree = tree or read_tf_tree(reader, path)  # one read of /tf for both lookups
+        mount = tree.lookup(body, lidar_frame, static_only=True).poses[0]
     return gt if mount is None else Trajectory(gt.stamps_ns, gt.poses @ mount)
 
 

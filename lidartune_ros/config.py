@@ -277,7 +277,8 @@ def _checked_objective(obj: ObjectiveConfig) -> ObjectiveConfig:
     if obj.metric in ('kitti', 'drift') and obj.align not in ('', 'none'):
         raise ConfigError(f'objective.align: {obj.metric} scores relative motion, alignment '
                           f'does not apply (use rpe or ape, or align: none)')
-    if obj.delta <= 0 or obj.delta_unit == 'frames' and obj.delta != int(obj.delta):
+    if not 0 < obj.delta < float('inf') or (obj.delta_unit == 'frames'
+                                              and not obj.delta.is_integer()):
         raise ConfigError(f'objective.delta: must be > 0 (a whole number of frames with '
                           f'delta_unit: frames), got {obj.delta:g}')
     default = 'origin' if obj.metric == 'ape' else 'none'

@@ -27,6 +27,9 @@ def cloud_dtype(fields: Sequence[Any], point_step: int, is_bigendian: bool) -> n
             raise SequenceError(f'point field {field.name!r} has unknown datatype '
                                 f'{field.datatype}')
         base = np.dtype(order + _DATATYPES[field.datatype])
+        if field.name in ('x', 'y', 'z') and field.count > 1:
+            raise SequenceError(f'point field {field.name!r} has count {field.count}: x, y and '
+                                f'z must hold one value per point')
         if field.offset < 0 or field.offset + base.itemsize * max(field.count, 1) > point_step:
             raise SequenceError(f'point field {field.name!r} at offset {field.offset} does not '
                                 f'fit point_step {point_step}')

@@ -10,6 +10,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 
+from lidartune_ros.bag import CLOUD_TYPE, ODOMETRY_TYPE
 from lidartune_ros.errors import ReplayError
 from lidartune_ros.ros_msgs import pose_from_odometry, stamp_to_ns, to_cloud_msg
 from lidartune_ros.sequence import Sequence
@@ -18,7 +19,6 @@ from lidartune_ros.trajectory import Trajectory
 QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                  reliability=ReliabilityPolicy.RELIABLE)
 MAX_CONSECUTIVE_TIMEOUTS = 3
-CLOUD_TYPE, ODOMETRY_TYPE = 'sensor_msgs/msg/PointCloud2', 'nav_msgs/msg/Odometry'
 GRAPH_TOPICS = ('/parameter_events', '/rosout')  # every node has these
 
 

@@ -49,6 +49,9 @@ def test_paper_augmentation_defaults_from_copies_alone():
     (_with(objective={'metric': 'kitti', 'align': 'se3'}), 'objective.align: kitti scores'),
     (_with(objective={'metric': 'rpe', 'delta': 2.5}), 'objective.delta: must be > 0'),
     (_with(objective={'metric': 'rpe', 'delta': 0, 'delta_unit': 'm'}), 'objective.delta'),
+    (_with(objective={'metric': 'rpe', 'delta': float('inf')}), 'objective.delta: must be > 0'),
+    (_with(objective={'metric': 'rpe', 'delta': float('nan'), 'delta_unit': 'm'}),
+     'objective.delta: must be > 0'),
     (_with(objective={'delta_unit': 'km'}), 'objective.delta_unit: must be one of'),
     (_with(study={'max_consecutive_fails': -1}), 'study.max_consecutive_fails'),
 ])

@@ -38,6 +38,7 @@ KEYS = {
     'augmentation': ['copies', 'seed', 'range_noise', 'trans_noise', 'rot_noise_deg',
                      'reverse_fraction', 'dropout'],
 }
+EDGES = [0, -1, 1, 2.5, 0.0, -0.5, float('inf'), -float('inf'), float('nan'), 1e300, True]
 CHOICE_VALUES = st.sampled_from(['tpe', 'random', 'live', 'respawn', 'kitti', 'rpe', 'ape',
                                  'drift', 'mean', 'max', 'gmean', 'mean+k*std', 'none',
                                  'origin', 'se3', 'sim3', 'frames', 'm', 'lockstep', 'rate',
@@ -73,6 +74,27 @@ def configs(draw) -> dict:
 @given(configs())
 def test_config_loader_raises_only_config_errors(data):
     TRIED['config'] += 1
+    try:
+        cfg = parse_config(data)
+    except LidartuneError:
+        return
+    assert isinstance(cfg, TunerConfig)
+
+
+@st.composite
+def one_key(draw) -> dict:
+    """One known key with a value at the edges, the rest valid: each key's own check runs."""
+    section = draw(st.sampled_from(sorted(KEYS)))
+    edge = st.one_of(st.sampled_from(EDGES), st.floats(allow_nan=True, allow_infinity=True),
+                     VALUES)
+    data = {section: {draw(st.sampled_from(KEYS[section])): draw(edge)}}
+    return {**data, 'data': {**data.get('data', {}), 'train': ['bag']}}
+
+
+@FUZZ
+@given(one_key())
+def test_each_config_key_alone_raises_only_config_errors(data):
+    TRIED['config key'] += 1
     try:
         cfg = parse_config(data)
     except LidartuneError:

@@ -52,3 +52,13 @@ def test_short_data_is_an_error():
 def test_xyz_needs_xyz_fields():
     with pytest.raises(SequenceError, match='no x, y, z'):
         pointcloud.xyz(np.zeros(3, [('a', '<f4')]))
+
+
+def test_xyz_fields_with_several_values_per_point_are_an_error():
+    fields = [SimpleNamespace(name='x', offset=0, datatype=7, count=2),
+              SimpleNamespace(name='y', offset=8, datatype=7, count=1),
+              SimpleNamespace(name='z', offset=12, datatype=7, count=1)]
+    msg = SimpleNamespace(fields=fields, height=1, width=2, point_step=16, row_step=32,
+                          data=bytes(32), is_bigendian=False)
+    with pytest.raises(SequenceError, match="'x' has count 2"):
+        pointcloud.cloud_to_array(msg)
