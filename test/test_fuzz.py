@@ -70,15 +70,19 @@ def configs(draw) -> dict:
     return draw(st.one_of(st.just(data), ANY)) if draw(st.integers(0, 9)) == 0 else data
 
 
-@FUZZ
-@given(configs())
-def test_config_loader_raises_only_config_errors(data):
-    TRIED['config'] += 1
+def _parsed_or_our_error(data, target: str) -> None:
+    TRIED[target] += 1
     try:
         cfg = parse_config(data)
     except LidartuneError:
         return
     assert isinstance(cfg, TunerConfig)
+
+
+@FUZZ
+@given(configs())
+def test_config_loader_raises_only_config_errors(data):
+    _parsed_or_our_error(data, 'config')
 
 
 @st.composite
@@ -94,12 +98,7 @@ def one_key(draw) -> dict:
 @FUZZ
 @given(one_key())
 def test_each_config_key_alone_raises_only_config_errors(data):
-    TRIED['config key'] += 1
-    try:
-        cfg = parse_config(data)
-    except LidartuneError:
-        return
-    assert isinstance(cfg, TunerConfig)
+    _parsed_or_our_error(data, 'config key')
 
 
 # -- PointCloud2 decoding: random fields, offsets, counts, steps, endianness, NaNs --------
