@@ -8,6 +8,7 @@ from pathlib import Path
 
 from lidartune_ros import __version__
 from lidartune_ros.errors import LidartuneError
+from lidartune_ros.network import MODES as NETWORK_MODES
 
 LOG = logging.getLogger('lidartune')
 
@@ -139,7 +140,8 @@ def _tune(args: argparse.Namespace) -> int:
                                 'storage': args.storage or '', 'study': args.study or '',
                                 'out': args.out, 'workers': args.workers or 0,
                                 'new_study': args.new_study, 'force_resume': args.force_resume,
-                                'pool_worker': args.worker_of_pool})
+                                'pool_worker': args.worker_of_pool,
+                                'network': args.network or ''})
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -265,6 +267,9 @@ def build_parser() -> argparse.ArgumentParser:
                         'start a fresh one beside it, named NAME-2, NAME-3, ...')
     p.add_argument('--force-resume', action='store_true',
                    help='resume the study even though its definition differs')
+    p.add_argument('--network', choices=NETWORK_MODES,
+                   help='target.network: loopback keeps a node the tuner starts on a private '
+                        'ROS domain on this host; inherit joins your ROS environment')
     p.add_argument('--worker-of-pool', action='store_true', help=argparse.SUPPRESS)
     p.set_defaults(func=_tune)
 
@@ -315,7 +320,7 @@ def tuner_main(argv: list[str] | None = None) -> int:
     if '--help' in argv or '-h' in argv:
         print(tuner_main.__doc__ + '\n\nROS parameters: config, n_trials, storage, study, out, '
               'new_study, force_resume, '
-              'workers. See the README (Config).')
+              'workers, network. See the README (Config).')
         return 0
     from lidartune_ros.tuner_node import tune
     try:

@@ -16,6 +16,7 @@ import yaml
 from lidartune_ros.augment import AugmentConfig
 from lidartune_ros.errors import ConfigError
 from lidartune_ros.metrics import ALIGNMENTS, DELTA_UNITS, KITTI_LENGTHS
+from lidartune_ros.network import MODES as NETWORK_MODES
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,7 @@ class TargetConfig:
     input_topic: str = '/points'
     odom_topic: str = '/kiss/odometry'
     startup_timeout_s: float = 30.0
+    network: str = 'auto'           # auto | loopback | inherit (see network.py)
 
 
 @dataclass(frozen=True)
@@ -148,6 +150,7 @@ class TunerConfig:
 
 
 CHOICES = {'study.sampler.type': ('tpe', 'random'), 'target.mode': ('live', 'respawn'),
+           'target.network': NETWORK_MODES,
            'data.ground_truth.format': ('tum', 'kitti'),
            'objective.metric': ('kitti', 'rpe', 'ape', 'drift'),
            'study.pruner': ('none', 'median', 'wilcoxon'),

@@ -1,9 +1,9 @@
-"""ROS 2 environment that keeps all DDS traffic on loopback.
+"""ROS 2 environments: the loopback one for what the tuner starts, the user's for the rest.
 
-Every process this package starts, and every node it runs in-process, uses
-:func:`ros_environment`: Fast DDS with the shipped loopback profile (UDP on 127.0.0.1,
+:func:`ros_environment` is what a node the tuner starts on loopback gets (and tests, CI,
+benchmarks and the demo): Fast DDS with the shipped loopback profile (UDP on 127.0.0.1,
 64 MB shared memory, no built-in transports), localhost-only discovery and an explicit
-``ROS_DOMAIN_ID``.
+``ROS_DOMAIN_ID``. :func:`with_shm_profile` is the tuner process's own: the user's.
 """
 
 import os
@@ -12,6 +12,8 @@ from collections.abc import Mapping
 from lidartune_ros.share import config_file
 
 PROFILE_NAME = 'fastdds_loopback.xml'
+SHM_PROFILE_NAME = 'fastdds_shm.xml'
+PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 # Domain ids whose ports are valid on Linux (0..101, see ROS 2 docs on domain ids).
 MAX_DOMAIN_ID = 101
 
@@ -22,8 +24,8 @@ def ros_environment(domain_id: int | None = None,
     env = dict(os.environ if base is None else base)
     env['RMW_IMPLEMENTATION'] = 'rmw_fastrtps_cpp'
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(config_file(PROFILE_NAME))
-    env['FASTDDS_DEFAULT_PROFILES_FILE'] = env['FASTRTPS_DEFAULT_PROFILES_FILE']
+    for var in PROFILE_VARS:
+        env[var] = str(config_file(PROFILE_NAME))
     env.pop('ROS_STATIC_PEERS', None)
     if domain_id is not None:
         if not 0 <= domain_id <= MAX_DOMAIN_ID:
@@ -36,6 +38,17 @@ def ros_environment(domain_id: int | None = None,
 def apply_ros_environment(domain_id: int | None = None) -> None:
     """Apply :func:`ros_environment` to this process; call before ``rclpy.init``."""
     os.environ.update(ros_environment(domain_id))
+
+
+def with_shm_profile(env: Mapping[str, str]) -> dict[str, str]:
+    """``env`` as it is, but with Fast DDS and no profile of the user's: the shipped one
+    with the built-in transports and a 64 MB shared-memory segment (for replayed clouds)."""
+    env = dict(env)
+    if env.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') in ('', 'rmw_fastrtps_cpp') \
+            and not any(env.get(var) for var in PROFILE_VARS):
+        for var in PROFILE_VARS:
+            env[var] = str(config_file(SHM_PROFILE_NAME))
+    return env
 
 
 def is_loopback_environment(env: Mapping[str, str]) -> bool:

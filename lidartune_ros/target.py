@@ -138,8 +138,10 @@ class Target:
     """The node under tuning, reached through ``node`` (the tuner's own rclpy node)."""
 
     def __init__(self, node: Node, cfg: TargetConfig, env: Mapping[str, str],
-                 work_dir: Path) -> None:
+                 work_dir: Path, shared_domain: bool = True) -> None:
+        """``shared_domain`` False: ``env`` is a domain of this study's own (no foreign node)."""
         self.node, self.cfg, self.env, self.work_dir = node, cfg, env, work_dir
+        self.shared_domain = shared_domain
         self.name = cfg.node if cfg.node.startswith('/') else '/' + cfg.node
         self.process: NodeProcess | None = None
         self.params = AsyncParameterClient(node, self.name)
@@ -217,12 +219,14 @@ class Target:
     def refuse_foreign_node(self) -> None:
         """Raise NodeError when a node of the target's name already answers on this domain:
         ours (started from ``target.command``) would share its name, and the trials mix."""
+        if not self.shared_domain:
+            return
         patience = min(DISCOVERY_S, self.cfg.startup_timeout_s)
         if self.params.wait_for_services(timeout_sec=patience) and self._answers():
             raise NodeError(f'{self.name} already runs on ROS_DOMAIN_ID '
                             f'{self.env.get("ROS_DOMAIN_ID", "0")} (another tuner\'s node?); '
-                            f'target.command would share it: stop it, pick another '
-                            f'ROS_DOMAIN_ID, or empty target.command to tune that node')
+                            f'target.command would share it: stop it, set target.network: '
+                            f'loopback, or empty target.command to tune that node')
 
     def stop(self) -> None:
         if self.process is not None:

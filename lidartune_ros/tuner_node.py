@@ -5,6 +5,8 @@ import logging
 import os
 import signal
 import tempfile
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
 from dataclasses import replace
 from pathlib import Path
 
@@ -12,6 +14,7 @@ import optuna
 import rclpy
 import yaml
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -24,7 +27,8 @@ from lidartune_ros.config import TunerConfig, load_config
 from lidartune_ros.errors import ConfigError, StudyError
 from lidartune_ros.objective import Evaluator
 from lidartune_ros.replay import LockstepPlayer
-from lidartune_ros.rosenv import apply_ros_environment, ros_environment
+from lidartune_ros.network import Network, network_mode, target_network, user_domain
+from lidartune_ros.rosenv import with_shm_profile
 from lidartune_ros.storage import mask_url
 from lidartune_ros.study import Tuner, load_data
 from lidartune_ros.target import Target
@@ -34,7 +38,7 @@ LOG = logging.getLogger('lidartune')
 STORAGE_ENV = 'LIDARTUNE_STORAGE'  # the storage URL, kept off command lines
 CONTROL, RUN, PAUSE, STOP = 'control', 'run', 'pause', 'stop'  # the study's steering attribute
 SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out', 'workers': 0,
-            'new_study': False, 'force_resume': False, 'pool_worker': False}
+            'new_study': False, 'force_resume': False, 'pool_worker': False, 'network': ''}
 
 
 class TunerNode(Node):
@@ -161,11 +165,19 @@ def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
                           'postgresql:// for several workers')
     if study.workers > 1 and not cfg.target.command:
         raise ConfigError('study.workers: each worker starts its own node: set target.command')
+    target = cfg.target
+    if node.setting('network'):
+        target = replace(target, network=node.setting('network'))
+    target = replace(target, network=network_mode(target.network, bool(target.command)))
+    if study.workers > 1 and target.network == 'inherit':
+        raise ConfigError(f'study.workers: with target.network inherit every worker\'s '
+                          f'{target.node} would share your ROS domain and name; use '
+                          f'target.network: loopback (a private domain per worker)')
     remote = bool(study.storage) and not study.storage.startswith(FILE_SCHEMES)
     shared = bool(node.setting('pool_worker')) or remote  # other processes ask the same study
     study = replace(study, sampler=replace(study.sampler, seed=worker_seed(study.sampler.seed,
                                                                           shared)))
-    return replace(cfg, study=study)
+    return replace(cfg, study=study, target=target)
 
 
 def _read_storage_file(cfg: TunerConfig) -> str:
@@ -188,7 +200,8 @@ def worker_argv(node: TunerNode, cfg: TunerConfig, out: Path, study_name: str) -
     URL goes through the environment, never a command line that ``ps`` shows)."""
     return [str(Path(node.setting('config')).resolve()), '--out', str(out),
             '--n-trials', str(cfg.study.n_trials), '--study', study_name,
-            *(['--force-resume'] if node.setting('force_resume') else [])]
+            *(['--force-resume'] if node.setting('force_resume') else []),
+            *(['--network', node.setting('network')] if node.setting('network') else [])]
 
 
 def _check_out(out: Path) -> None:
@@ -199,9 +212,40 @@ def _check_out(out: Path) -> None:
         raise ConfigError(f'--out {out}: not writable: {err.strerror}') from None
 
 
+@contextmanager
+def target_side(tuner: TunerNode, network: Network) -> Iterator[Node]:
+    """The rclpy node that talks to the target: the tuner itself (``inherit``), or, on
+    loopback, a node in a context of its own on the private domain, found only on this host."""
+    if network.domain_id is None:
+        yield tuner
+        return
+    context = Context()
+    saved = {var: os.environ.get(var) for var in ('ROS_AUTOMATIC_DISCOVERY_RANGE',
+                                                  'ROS_STATIC_PEERS')}
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # rcl reads both at init
+    os.environ.pop('ROS_STATIC_PEERS', None)
+    try:
+        rclpy.init(context=context, domain_id=network.domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+    finally:
+        for var, value in saved.items():
+            if value is None:
+                os.environ.pop(var, None)
+            else:
+                os.environ[var] = value
+    node = Node('lidartune_player', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
 def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
     """Run a study; ``overrides`` come from ``lidartune tune``, ``args`` may hold --ros-args."""
-    apply_ros_environment()
+    os.environ.update(with_shm_profile(os.environ))  # before the first DDS participant
     optuna.logging.set_verbosity(optuna.logging.ERROR)  # our own lines say what failed
     # Ctrl-C is ours (KeyboardInterrupt: the trial FAILs "interrupted", outputs written), also
     # when started with SIGINT ignored, as bash starts background jobs; rclpy's own handler
@@ -209,71 +253,84 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     # our log lines go to /rosout through the node's logger, but once on the terminal
     args = [*(args or []), '--ros-args', '--disable-stdout-logs']
+    user_domain(os.environ)  # a malformed ROS_DOMAIN_ID is one line, not rcl's traceback
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = TunerNode(overrides or {})
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     rosout = RosoutHandler(node)
     LOG.addHandler(rosout)
-    target = None
     try:
-        if not node.setting('config'):
-            raise ConfigError('no config given: lidartune tune FILE, or -p config:=FILE')
-        cfg = effective_config(load_config(node.setting('config')), node)
-        out = Path(node.setting('out')).resolve()
-        _check_out(out)
-        storage = cfg.study.storage or f'sqlite:///{out / "study.db"}'
-        data = load_data(cfg)
-        LOG.info('study %s on %s: %d training runs (%d with augmentation), %d test sequences',
-                 cfg.study.name, mask_url(storage), len(data.train),
-                 len(data.train) - len(data.train_raw), len(data.test))
-        target = Target(node, cfg.target, ros_environment(), out)
-        if cfg.target.mode == 'respawn':
-            target.refuse_foreign_node()
-            target.start()
-        else:
-            target.ensure_live()
-        player = LockstepPlayer(node, cfg.target.input_topic, cfg.target.odom_topic,
-                                cfg.replay.scan_timeout_s, target_node=target.name)
-        node.target_name = target.name
-        resume = ('force' if node.setting('force_resume') else
-                  'new' if node.setting('new_study') else 'check')
-        tuner = Tuner(cfg, Evaluator(cfg, target, player), data, out, storage, cfg.study.name,
-                      control=node, resume=resume)
-        node.steer_study(tuner.study, reset=not node.setting('pool_worker'))
-        node.params_of = tuner.ros_params
-        pool = [] if node.setting('pool_worker') else spawn_workers(
-            cfg.study.workers, worker_argv(node, cfg, out, tuner.study_name), out,
-            {STORAGE_ENV: storage})
-        interrupted, finished = False, False
-        try:
-            tuner.run(cfg.study.n_trials)
-            finished = True
-        except KeyboardInterrupt:
-            interrupted = True
-            LOG.warning('interrupted: the running trial is marked FAIL; writing outputs')
-        except StudyError:
-            if not node.setting('pool_worker'):
-                report.write_trials_csv(out / 'trials.csv', tuner.study)
-            raise
-        finally:
-            for index, proc in enumerate(pool, 1):  # they stop by themselves at n_trials
-                if not finished:
-                    proc.send_signal(signal.SIGINT)
-                if proc.wait() not in (0, 2, 130):
-                    LOG.warning('worker %d exited with code %d (see %s)', index,
-                                proc.returncode, out / f'worker{index}.log')
-        if node.setting('pool_worker'):
-            return 130 if interrupted else 0
-        if interrupted:
-            report.write_trials_csv(out / 'trials.csv', tuner.study)
-            return 130
-        print(tuner.finish())
-        LOG.info('outputs in %s', out)
-        return 0
+        with ExitStack() as stack:
+            return _run(node, stack)
     finally:
-        if target is not None:
-            target.stop()
         LOG.removeHandler(rosout)
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _run(node: TunerNode, stack: ExitStack) -> int:
+    """The study of ``node``'s settings; what it starts is stopped by ``stack``."""
+    if not node.setting('config'):
+        raise ConfigError('no config given: lidartune tune FILE, or -p config:=FILE')
+    cfg = effective_config(load_config(node.setting('config')), node)
+    out = Path(node.setting('out')).resolve()
+    _check_out(out)
+    storage = cfg.study.storage or f'sqlite:///{out / "study.db"}'
+    data = load_data(cfg)
+    LOG.info('study %s on %s: %d training runs (%d with augmentation), %d test sequences',
+             cfg.study.name, mask_url(storage), len(data.train),
+             len(data.train) - len(data.train_raw), len(data.test))
+    network = target_network(cfg.target.network)
+    stack.callback(network.release)
+    side = stack.enter_context(target_side(node, network))
+    LOG.info('%s on %s; this tuner (%s) on ROS_DOMAIN_ID %d', cfg.target.node,
+             'your ROS network' if network.domain_id is None else
+             f'loopback, ROS_DOMAIN_ID {network.domain_id} (private)',
+             node.get_fully_qualified_name(), user_domain(os.environ))
+    target = Target(side, cfg.target, network.env, out,
+                    shared_domain=network.domain_id is None)
+    stack.callback(target.stop)
+    if cfg.target.mode == 'respawn':
+        target.refuse_foreign_node()
+        target.start()
+    else:
+        target.ensure_live()
+    player = LockstepPlayer(side, cfg.target.input_topic, cfg.target.odom_topic,
+                            cfg.replay.scan_timeout_s, target_node=target.name)
+    node.target_name = target.name
+    resume = ('force' if node.setting('force_resume') else
+              'new' if node.setting('new_study') else 'check')
+    tuner = Tuner(cfg, Evaluator(cfg, target, player), data, out, storage, cfg.study.name,
+                  control=node, resume=resume)
+    node.steer_study(tuner.study, reset=not node.setting('pool_worker'))
+    node.params_of = tuner.ros_params
+    pool = [] if node.setting('pool_worker') else spawn_workers(
+        cfg.study.workers, worker_argv(node, cfg, out, tuner.study_name), out,
+        {STORAGE_ENV: storage})
+    interrupted, finished = False, False
+    try:
+        tuner.run(cfg.study.n_trials)
+        finished = True
+    except KeyboardInterrupt:
+        interrupted = True
+        LOG.warning('interrupted: the running trial is marked FAIL; writing outputs')
+    except StudyError:
+        if not node.setting('pool_worker'):
+            report.write_trials_csv(out / 'trials.csv', tuner.study)
+        raise
+    finally:
+        for index, proc in enumerate(pool, 1):  # they stop by themselves at n_trials
+            if not finished:
+                proc.send_signal(signal.SIGINT)
+            if proc.wait() not in (0, 2, 130):
+                LOG.warning('worker %d exited with code %d (see %s)', index,
+                            proc.returncode, out / f'worker{index}.log')
+    if node.setting('pool_worker'):
+        return 130 if interrupted else 0
+    if interrupted:
+        report.write_trials_csv(out / 'trials.csv', tuner.study)
+        return 130
+    print(tuner.finish())
+    LOG.info('outputs in %s', out)
+    return 0

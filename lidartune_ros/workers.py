@@ -23,7 +23,6 @@ import optuna
 from optuna.storages import BaseStorage
 
 from lidartune_ros.guard import die_with_parent
-from lidartune_ros.rosenv import MAX_DOMAIN_ID, ros_environment
 from lidartune_ros.storage import HEARTBEAT_S, driver_url, mask_url
 
 LOG = logging.getLogger('lidartune')
@@ -157,23 +156,19 @@ def worker_seed(seed: int, shared: bool) -> int:
     return (seed + zlib.crc32(worker_id().encode())) % 2**32 if shared else seed
 
 
-def worker_domain(base: int, index: int) -> int:
-    """ROS_DOMAIN_ID of worker ``index`` (0 is the main process)."""
-    return (base + index) % (MAX_DOMAIN_ID + 1)
-
-
 def spawn_workers(n_workers: int, argv: list[str], out: Path,
                   env: dict[str, str] | None = None) -> list[subprocess.Popen]:
-    """Start workers 1..n-1 as ``lidartune tune ... --worker-of-pool``, one domain each, in
-    process groups of their own (a Ctrl-C is the main process's to pass on), dying with it."""
-    base = int(os.environ.get('ROS_DOMAIN_ID', '0'))
+    """Start workers 1..n-1 as ``lidartune tune ... --worker-of-pool``, in process groups of
+    their own (a Ctrl-C is the main process's to pass on), dying with it. Each is
+    ``/lidartune_tuner_worker<i>`` beside ``/lidartune_tuner`` and keeps its node on a
+    private loopback domain of its own."""
     procs = []
     for index in range(1, n_workers):
         log = open(out / f'worker{index}.log', 'ab')
         procs.append(subprocess.Popen([sys.executable, '-m', 'lidartune_ros', 'tune', *argv,
-                                       '--worker-of-pool'],
-                                      env={**ros_environment(worker_domain(base, index)),
-                                           **(env or {})},
+                                       '--worker-of-pool', '--ros-args', '-r',
+                                       f'__node:=lidartune_tuner_worker{index}'],
+                                      env={**os.environ, **(env or {})},
                                       stdin=subprocess.DEVNULL, stdout=log,
                                       stderr=subprocess.STDOUT, start_new_session=True,
                                       preexec_fn=die_with_parent))

@@ -102,17 +102,22 @@ def test_node_killed_mid_trial_ten_times_fails_those_trials_and_the_study_goes_o
     killed: list[int] = []
     try:
         for _ in range(kills):
-            def next_trial_with_a_node() -> bool:
+            found: list[tuple[int, list[int]]] = []
+
+            def next_trial_with_a_node() -> bool:  # a running trial and its live processes
                 study = _study(out)
                 running = [] if study is None else study.get_trials(
                     states=(optuna.trial.TrialState.RUNNING,))
-                return bool(running) and running[0].number not in killed \
-                    and running[0].number > 0 and bool(descendants(tuner.pid))  # 0: baseline
+                pids = alive(descendants(tuner.pid))  # the node and its guard
+                if running and running[0].number not in killed and running[0].number > 0 \
+                        and pids:  # 0: the baseline
+                    found.append((running[0].number, pids))
+                return bool(found)
             assert wait_for(next_trial_with_a_node, 120, 0.05), 'no trial with a node to kill'
-            killed.append(_study(out).get_trials(
-                states=(optuna.trial.TrialState.RUNNING,))[0].number)
+            number, pids = found[0]
+            killed.append(number)
             time.sleep(0.3)  # into the trial: set-up or replay
-            for pid in descendants(tuner.pid):  # the node and its guard
+            for pid in pids:  # those only: a later trial's node is not this trial's
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(pid, signal.SIGKILL)
         log, _ = tuner.communicate(timeout=300)
@@ -121,7 +126,8 @@ def test_node_killed_mid_trial_ten_times_fails_those_trials_and_the_study_goes_o
     assert tuner.returncode == 0, log[-2000:]
     study = _study(out)
     failed = study.get_trials(states=(optuna.trial.TrialState.FAIL,))
-    assert sorted(t.number for t in failed) == killed
+    assert sorted(t.number for t in failed) == killed, \
+        [(t.number, t.user_attrs.get('fail_reason')) for t in failed]
     assert all('died' in t.user_attrs['fail_reason'] for t in failed), \
         [t.user_attrs['fail_reason'] for t in failed]
     assert len(study.trials) == kills + 2

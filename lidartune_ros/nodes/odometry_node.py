@@ -29,7 +29,6 @@ from std_srvs.srv import Trigger
 from lidartune_ros import pointcloud
 from lidartune_ros.errors import SequenceError
 from lidartune_ros.ros_msgs import to_odometry_msg
-from lidartune_ros.rosenv import apply_ros_environment
 
 FRAMES = {'base_frame': '', 'lidar_odom_frame': 'odom_lidar'}
 
@@ -139,7 +138,6 @@ def entry_point(name: str, odom_topic: str, tunables: dict[str, Tunable],
         if '--help' in argv or '-h' in argv:
             print(f'usage: {name} [--ros-args ...]\n\n{doc.strip()}')
             return 0
-        apply_ros_environment()
         rclpy.init(args=argv)
         node = OdometryNode(name, odom_topic, tunables, build)
         try:
