@@ -25,9 +25,9 @@ from std_srvs.srv import Trigger
 from lidartune_ros import report
 from lidartune_ros.config import TunerConfig, load_config
 from lidartune_ros.errors import ConfigError, StudyError
+from lidartune_ros.network import Network, network_mode, target_network, user_domain
 from lidartune_ros.objective import Evaluator
 from lidartune_ros.replay import LockstepPlayer
-from lidartune_ros.network import Network, network_mode, target_network, user_domain
 from lidartune_ros.rosenv import with_shm_profile
 from lidartune_ros.storage import mask_url
 from lidartune_ros.study import Tuner, load_data

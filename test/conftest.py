@@ -19,6 +19,9 @@ ROOT = Path(__file__).resolve().parents[1]
 # One ROS domain per test process (pytest-xdist workers or parallel CI runs included).
 DOMAIN_ID = 10 + os.getpid() % (MAX_DOMAIN_ID - 10)
 apply_ros_environment(DOMAIN_ID)
+# Every process this test session starts carries it, through the tuners to their nodes.
+os.environ['LIDARTUNE_TEST_SESSION'] = str(os.getpid())
+SESSION_MARK = f'LIDARTUNE_TEST_SESSION={os.getpid()}'
 
 
 @pytest.fixture(autouse=True)
@@ -113,8 +116,8 @@ def sigkill_leaves_nothing(proc: subprocess.Popen, at_least: int, timeout: float
     assert wait_for(lambda: not alive(below), timeout), f'left behind: {alive(below)}'
 
 
-def nodes_in_this_domain() -> list[int]:
-    """PIDs of kiss-icp-node processes on this test process's ROS domain."""
+def nodes_of_this_session() -> list[int]:
+    """PIDs of kiss-icp-node processes this test session started (on any ROS domain)."""
     found = subprocess.run(['pgrep', '-f', 'kiss-icp-node'], capture_output=True, text=True)
     pids = []
     for pid in found.stdout.split():
@@ -122,6 +125,6 @@ def nodes_in_this_domain() -> list[int]:
             environ = Path(f'/proc/{pid}/environ').read_bytes().split(b'\0')
         except OSError:
             continue
-        if f'ROS_DOMAIN_ID={DOMAIN_ID}'.encode() in environ:
+        if SESSION_MARK.encode() in environ:
             pids.append(int(pid))
     return pids

@@ -122,7 +122,8 @@ def test_some_nan_points_are_dropped_not_an_error(tmp_path, small_seq):
 
 @pytest.mark.parametrize('mode', ['live', 'respawn'])
 def test_a_node_of_another_tuner_is_not_shared(tmp_path, small_bag, ros_node, mode):
-    """With target.command the node is the tuner's own; one already on the domain is refused."""
+    """With target.command the node is the tuner's own; one already on the domain it joins
+    (target.network: inherit) is refused."""
     from rclpy.parameter_client import AsyncParameterClient
 
     from lidartune_ros.rosenv import ros_environment
@@ -132,7 +133,7 @@ def test_a_node_of_another_tuner_is_not_shared(tmp_path, small_bag, ros_node, mo
         assert AsyncParameterClient(ros_node, '/kiss_icp_node').wait_for_services(30.0)
         out = tmp_path / 'out'
         url = _existing_study(out)
-        config = _config(tmp_path, small_bag, target={'mode': mode})
+        config = _config(tmp_path, small_bag, target={'mode': mode, 'network': 'inherit'})
         result = cli('tune', str(config), '--out', str(out))
         _fails_cleanly(result, '/kiss_icp_node already runs on ROS_DOMAIN_ID', 'target.command')
         _untouched(url)

@@ -91,6 +91,17 @@ def long_bag(tmp_path_factory) -> Path:
                           simulate('vlp16', 'urban', 90, seed=7, name='long'))
 
 
+def _trial_with_a_node(out: Path, tuner: subprocess.Popen,
+                       skip: list[int]) -> tuple[int, list[int]] | None:
+    """The running trial (not the baseline, not in ``skip``) and its live processes."""
+    study = _study(out)
+    running = [] if study is None else study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
+    pids = alive(descendants(tuner.pid))  # the node and its guard
+    if running and running[0].number not in skip and running[0].number > 0 and pids:
+        return running[0].number, pids
+    return None
+
+
 def test_node_killed_mid_trial_ten_times_fails_those_trials_and_the_study_goes_on(
         tmp_path, long_bag):
     out, kills = tmp_path / 'out', 10
@@ -102,19 +113,11 @@ def test_node_killed_mid_trial_ten_times_fails_those_trials_and_the_study_goes_o
     killed: list[int] = []
     try:
         for _ in range(kills):
-            found: list[tuple[int, list[int]]] = []
-
-            def next_trial_with_a_node() -> bool:  # a running trial and its live processes
-                study = _study(out)
-                running = [] if study is None else study.get_trials(
-                    states=(optuna.trial.TrialState.RUNNING,))
-                pids = alive(descendants(tuner.pid))  # the node and its guard
-                if running and running[0].number not in killed and running[0].number > 0 \
-                        and pids:  # 0: the baseline
-                    found.append((running[0].number, pids))
-                return bool(found)
-            assert wait_for(next_trial_with_a_node, 120, 0.05), 'no trial with a node to kill'
-            number, pids = found[0]
+            deadline = time.monotonic() + 120
+            while (hit := _trial_with_a_node(out, tuner, killed)) is None:
+                assert time.monotonic() < deadline, 'no trial with a node to kill'
+                time.sleep(0.05)
+            number, pids = hit
             killed.append(number)
             time.sleep(0.3)  # into the trial: set-up or replay
             for pid in pids:  # those only: a later trial's node is not this trial's

@@ -14,7 +14,7 @@ from lidartune_ros.config import TargetConfig
 from lidartune_ros.rosenv import ros_environment
 from lidartune_ros.target import Target
 
-from conftest import NODE_COMMAND, cli, nodes_in_this_domain, wait_for
+from conftest import NODE_COMMAND, cli, nodes_of_this_session, wait_for
 
 SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.3, 'high': 2.0},
          'adaptive_threshold.initial_threshold': {'type': 'float', 'low': 0.5, 'high': 4.0,
@@ -116,7 +116,7 @@ def test_search_space_problems_are_listed_before_any_trial(tmp_path, small_bag, 
 @pytest.fixture(autouse=True)
 def _no_stray_nodes():
     yield
-    assert wait_for(lambda: not nodes_in_this_domain(), 10), 'a node outlived its tuner'
+    assert wait_for(lambda: not nodes_of_this_session(), 10), 'a node outlived its tuner'
 
 
 @pytest.fixture(scope='module')
