@@ -54,7 +54,7 @@ def main() -> None:
     from rclpy.node import Node
 
     from lidartune_ros.objective import Evaluator
-    from lidartune_ros.replay import LockstepPlayer, cloud_messages
+    from lidartune_ros.replay import LockstepPlayer
     from lidartune_ros.target import Target
     rclpy.init()
     node = Node('overhead_benchmark')
@@ -64,20 +64,19 @@ def main() -> None:
                     Path(tempfile.mkdtemp()))
     target.start()
     player = LockstepPlayer(node, '/points', '/kiss/odometry', 10.0)
-    messages = cloud_messages(seq)
     cfg = TunerConfig(target=TargetConfig(command=COMMAND),
                       objective=ObjectiveConfig(metric='kitti', lengths=[10, 20, 30]))
     evaluators = {w: Evaluator(replace(cfg, replay=ReplayConfig(window=w)), target, player)
                   for w in (1, 2)}
     for evaluator in evaluators.values():
-        evaluator.replay(seq)  # build the messages once, as the tuner does before trial 0
+        evaluator.replay(seq)  # the player builds the messages once, as before trial 0
     per_scan, trial = {1: [], 2: []}, {1: [], 2: []}
     try:
         for _ in range(args.rounds):  # alternate, so both see the same machine load
             direct = in_process(seq)
             for window, evaluator in evaluators.items():
                 target.reset()
-                played = player.play(seq, messages, alive=target.alive, window=window)
+                played = player.play(seq, alive=target.alive, window=window)
                 per_scan[window].append(np.median(played.scan_times_s) / np.median(direct))
                 start = time.perf_counter()
                 evaluator.score(seq, VALUES)

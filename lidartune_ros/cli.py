@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 
 from lidartune_ros import __version__
+from lidartune_ros.config import NETWORK_MODES
 from lidartune_ros.errors import LidartuneError
-from lidartune_ros.network import MODES as NETWORK_MODES
 
 LOG = logging.getLogger('lidartune')
 
@@ -145,22 +145,37 @@ def _tune(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
+    """Rewrite the report of the study a tune wrote to OUT_DIR, finished or not."""
+    import os
+
     import optuna
 
     from lidartune_ros.html_report import write_report
-    from lidartune_ros.report import write_trials_csv
-    from lidartune_ros.storage import mask_url
+    from lidartune_ros.report import STUDY_REF, write_trials_csv
+    from lidartune_ros.storage_url import STORAGE_ENV, mask_url
     out = Path(args.out_dir)
-    summary = out / 'summary.json'
-    if not summary.is_file():
-        raise LidartuneError(f'{out}: no summary.json (is this the --out of a finished tune?)')
-    name = args.study or json.loads(summary.read_text())['study']
-    storage = args.storage or f'sqlite:///{(out / "study.db").resolve()}'
+    recorded = {}
+    for name in (STUDY_REF, 'summary.json'):  # summary.json: what older tunes left
+        if (out / name).is_file() and not recorded:
+            try:
+                recorded = json.loads((out / name).read_text())
+            except (OSError, ValueError) as err:
+                raise LidartuneError(f'{out / name}: unreadable ({err}); give --study and '
+                                     f'--storage') from None
+    name = args.study or recorded.get('study')
+    if not name:
+        raise LidartuneError(f'{out}: no {STUDY_REF} (is this the --out of a tune?); or give '
+                             f'--study NAME and --storage URL')
+    storage = (args.storage or os.environ.get(STORAGE_ENV) or recorded.get('storage')
+               or f'sqlite:///{(out / "study.db").resolve()}')
+    if '***' in storage:
+        raise LidartuneError(f'the study is in {storage}: give its password with --storage '
+                             f'URL or ${STORAGE_ENV}')
     try:
         study = optuna.load_study(study_name=name, storage=storage)
     except Exception as err:  # noqa: BLE001 - unknown study name or unreachable storage
         raise LidartuneError(f'cannot load study {name!r} from {mask_url(storage)}: '
-                             f'{err}') from None
+                             f'{one_line(err)}') from None
     write_trials_csv(out / 'trials.csv', study)
     LOG.info('wrote %s', write_report(out, study))
     return 0

@@ -13,10 +13,7 @@ from typing import Any
 
 import yaml
 
-from lidartune_ros.augment import AugmentConfig
 from lidartune_ros.errors import ConfigError
-from lidartune_ros.metrics import ALIGNMENTS, DELTA_UNITS, KITTI_LENGTHS
-from lidartune_ros.network import MODES as NETWORK_MODES
 
 
 @dataclass(frozen=True)
@@ -36,6 +33,44 @@ class StudyConfig:
     pruner: str = 'none'            # none | median | wilcoxon
     workers: int = 1
     max_consecutive_fails: int = 5  # stop after this many FAILs in a row alike, 0 = never
+
+# The choices of the schema (metrics.py and network.py implement them).
+KITTI_LENGTHS = (100, 200, 300, 400, 500, 600, 700, 800)  # the devkit's segment lengths [m]
+ALIGNMENTS = ('none', 'origin', 'se3', 'sim3')
+DELTA_UNITS = ('frames', 'm')
+NETWORK_MODES = ('auto', 'loopback', 'inherit')
+
+
+@dataclass(frozen=True)
+class AugmentConfig:
+    """Augmentation knobs; defaults are the paper's, extras off."""
+
+    copies: int = 4
+    seed: int = 0
+    range_noise: float = 0.025       # m, sigma along the ray
+    trans_noise: float = 0.05        # m, sigma of the per-frame translation norm
+    rot_noise_deg: float = 0.25      # deg, sigma of the per-frame rotation angle
+    reverse_fraction: float = 0.5    # share of copies replayed backwards
+    dropout: float = 0.0             # fraction of points removed at random
+    erase_sectors: int = 0           # azimuth sectors erased per frame
+    erase_sector_deg: float = 30.0
+    keep_every_ring: int = 1         # beam decimation: keep ring % k == 0
+    max_range: float = 0.0           # range cap in m, 0 = off
+
+    def __post_init__(self) -> None:
+        checks = {'copies': self.copies >= 0, 'range_noise': self.range_noise >= 0,
+                  'trans_noise': self.trans_noise >= 0, 'rot_noise_deg': self.rot_noise_deg >= 0,
+                  'reverse_fraction': 0 <= self.reverse_fraction <= 1,
+                  'dropout': 0 <= self.dropout < 1, 'erase_sectors': self.erase_sectors >= 0,
+                  'erase_sector_deg': 0 < self.erase_sector_deg <= 360,
+                  'keep_every_ring': self.keep_every_ring >= 1, 'max_range': self.max_range >= 0}
+        bad = [k for k, ok in checks.items() if not ok]
+        if bad:
+            raise ConfigError(f'augmentation.{bad[0]}: invalid value {getattr(self, bad[0])!r}')
+
+    def is_reversed(self, copy: int) -> bool:
+        """Copies ``0..copies-1``; the last ``round(copies * reverse_fraction)`` are reversed."""
+        return copy >= self.copies - round(self.copies * self.reverse_fraction)
 
 
 @dataclass(frozen=True)

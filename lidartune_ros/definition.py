@@ -8,13 +8,15 @@ import dataclasses
 import hashlib
 import json
 from collections.abc import Iterable, Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import optuna
 
-from lidartune_ros.config import TunerConfig
 from lidartune_ros.errors import ConfigError
 from lidartune_ros.sequence import Sequence
+
+if TYPE_CHECKING:  # the schema only: a definition is plain data
+    from lidartune_ros.config import TunerConfig
 
 ATTR = 'definition'
 
@@ -29,7 +31,7 @@ def digest(seq: Sequence) -> str:
     return h.hexdigest()[:16]
 
 
-def study_definition(cfg: TunerConfig, train: Iterable[Sequence],
+def study_definition(cfg: 'TunerConfig', train: Iterable[Sequence],
                      test: Iterable[Sequence]) -> dict[str, Any]:
     """A JSON-able record of what the study's values mean."""
     obj = cfg.objective

@@ -1,8 +1,11 @@
 """``OUT/report.html``: the study as a reviewer would put it in a paper (plus its PNGs).
 
-Optimisation history, parameter importances, sampled values vs objective with the sampling
-density (the paper's Fig. 1), top-view trajectories, the Table I/II layout, the Pareto front,
-and pruned/failed trials with their reasons.
+Baseline and best parameters side by side, the Table I/II layout, optimisation history,
+intermediate values (pruning), parameter importances, sampled values vs objective with the
+sampling density (the paper's Fig. 1), top-view trajectories, the KITTI devkit's error vs
+segment length, the Pareto front, and pruned/failed trials with their reasons. Everything
+comes from the study (its attributes hold metric, unit and the final evaluation), so a report
+can be rewritten from the storage alone.
 """
 
 import html
@@ -10,6 +13,7 @@ import json
 import warnings
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -20,34 +24,69 @@ import optuna  # noqa: E402
 from scipy.stats import gaussian_kde  # noqa: E402
 
 from lidartune_ros.atomic import atomic_open, write_atomic  # noqa: E402
-from lidartune_ros.report import summary_table  # noqa: E402
+from lidartune_ros.definition import ATTR as DEFINITION  # noqa: E402
+from lidartune_ros.errors import MetricError  # noqa: E402
+from lidartune_ros.metrics import kitti_rte  # noqa: E402
+from lidartune_ros.report import (  # noqa: E402
+    INTERRUPTED,
+    SUMMARY_ATTR,
+    best_trial,
+    summary_table,
+)
 from lidartune_ros.trajectory import read_tum  # noqa: E402
 
 COMPLETE = optuna.trial.TrialState.COMPLETE
+Figure = tuple[str, str]  # the PNG's file name, what its axes show
 
 
-def _save(fig, path: Path) -> str:
-    fig.tight_layout()
+def _save(fig, path: Path, bottom: float = 0.0) -> Figure:
+    """``bottom``: the fraction of the height kept free below the axes (a figure legend)."""
+    fig.tight_layout(rect=(0.0, bottom, 1.0, 1.0))
     with atomic_open(path, 'wb') as out:
         fig.savefig(out, format='png', dpi=110)
+    axes = '; '.join(f'{ax.get_ylabel()} vs {ax.get_xlabel()}' for ax in fig.axes
+                     if ax.get_xlabel() and ax.get_ylabel())
     plt.close(fig)
-    return path.name
+    return path.name, axes
 
 
-def _history(study: optuna.Study, folder: Path) -> str:
+def _history(study: optuna.Study, label: str, folder: Path) -> Figure | None:
     done = [t for t in study.trials if t.state == COMPLETE]
+    if not done:
+        return None
     numbers = [t.number for t in done]
     values = [t.values[0] for t in done]
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     ax.plot(numbers, values, 'o', ms=4, label='trial')
     ax.step(numbers, np.minimum.accumulate(values), where='post', color='C3', label='best so far')
     ax.set_xlabel('trial')
-    ax.set_ylabel('objective')
+    ax.set_ylabel(label)
     ax.legend()
     return _save(fig, folder / 'history.png')
 
 
-def _importances(study: optuna.Study, folder: Path) -> str | None:
+def _intermediate(study: optuna.Study, label: str, folder: Path) -> Figure | None:
+    """Each trial's score after each training run: where the pruner cut."""
+    trials = [t for t in study.trials if len(t.intermediate_values) > 1
+              or t.state == optuna.trial.TrialState.PRUNED]
+    if not any(t.state == optuna.trial.TrialState.PRUNED for t in trials):
+        return None
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    for t in trials:
+        steps = sorted(t.intermediate_values)
+        pruned = t.state == optuna.trial.TrialState.PRUNED
+        ax.plot(steps, [t.intermediate_values[s] for s in steps], 'x--' if pruned else 'o-',
+                color='0.6' if pruned else 'C0', ms=4, lw=0.8)
+    ax.plot([], [], 'o-', color='C0', label='completed')
+    ax.plot([], [], 'x--', color='0.6', label='pruned')
+    ax.set_xlabel('training run (step)')
+    ax.set_ylabel(label)
+    ax.xaxis.get_major_locator().set_params(integer=True)
+    ax.legend()
+    return _save(fig, folder / 'intermediate.png')
+
+
+def _importances(study: optuna.Study, folder: Path) -> Figure | None:
     try:
         with warnings.catch_warnings():  # PED-ANOVA says it ranks for low targets: we minimise
             warnings.simplefilter('ignore', UserWarning)
@@ -55,14 +94,22 @@ def _importances(study: optuna.Study, folder: Path) -> str | None:
                 study, target=(lambda t: t.values[0]) if len(study.directions) > 1 else None)
     except (RuntimeError, ValueError):
         return None  # too few completed trials, or nothing varied
-    fig, ax = plt.subplots(figsize=(6.4, 0.5 + 0.4 * len(scores)))
+    fig, ax = plt.subplots(figsize=(6.4, 0.9 + 0.4 * len(scores)))
     names = list(scores)[::-1]
     ax.barh(names, [scores[n] for n in names])
     ax.set_xlabel("importance (Optuna's default evaluator)")
+    ax.set_ylabel('parameter')
     return _save(fig, folder / 'importances.png')
 
 
-def _parameter(study: optuna.Study, name: str, folder: Path) -> str | None:
+def _parameter(study: optuna.Study, name: str, label: str, folder: Path) -> Figure | None:
+    fig = draw_parameter(study, name, label)
+    return None if fig is None else _save(fig, folder / f'param_{name.replace("/", "_")}.png')
+
+
+def draw_parameter(study: optuna.Study, name: str, label: str):
+    """Sampled values of ``name`` vs the objective: a column per choice for bool and
+    categorical parameters, else a scatter over the sampling density."""
     done = [t for t in study.trials if t.state == COMPLETE and name in t.params]
     values = [t.params[name] for t in done]
     y = np.array([t.values[0] for t in done])
@@ -70,24 +117,33 @@ def _parameter(study: optuna.Study, name: str, folder: Path) -> str | None:
         return None
     fig, ax = plt.subplots(figsize=(4.8, 3.4))
     choices = _choices(study, name, values)
-    if choices is not None:  # bool / categorical: one column per choice
-        x = np.array([choices.index(v) for v in values], dtype=float)
+    if choices is not None:  # bool / categorical: a column of points per choice, its median
+        index = np.array([choices.index(v) for v in values])
+        jitter = np.random.default_rng(0).uniform(-0.12, 0.12, len(index))
+        ax.scatter(index + jitter, y, s=14, label='trial')
+        for i in range(len(choices)):
+            if np.any(index == i):
+                median = float(np.median(y[index == i]))
+                ax.plot([i - 0.3, i + 0.3], [median, median], color='C3', lw=2,
+                        label='median' if i == index.min() else None)
         ax.set_xticks(range(len(choices)), [str(c) for c in choices])
         ax.set_xlim(-0.5, len(choices) - 0.5)
+        ax.legend(fontsize='small')
     else:
         x = np.array(values, dtype=float)
-    ax.scatter(x, y, s=14, label='trial')
+        ax.scatter(x, y, s=14, label='trial')
+        if np.ptp(x) > 0 and len(np.unique(x)) > 2:  # what the sampler tried
+            grid = np.linspace(x.min(), x.max(), 200)
+            twin = ax.twinx()
+            twin.fill_between(grid, gaussian_kde(x)(grid), alpha=0.25, color='C1')
+            twin.set_yticks([])
+            ax.set_zorder(twin.get_zorder() + 1)  # points above the density
+            ax.patch.set_visible(False)
+            ax.fill_between([], [], color='C1', alpha=0.25, label='sampling density')
+            ax.legend(fontsize='small')
     ax.set_xlabel(name)
-    ax.set_ylabel('objective')
-    if choices is None and np.ptp(x) > 0 and len(np.unique(x)) > 2:  # what the sampler tried
-        grid = np.linspace(x.min(), x.max(), 200)
-        density = gaussian_kde(x)(grid)
-        twin = ax.twinx()
-        twin.fill_between(grid, density, alpha=0.25, color='C1', label='sampling density')
-        twin.set_yticks([])
-        ax.set_zorder(twin.get_zorder() + 1)  # points above the density
-        ax.patch.set_visible(False)
-    return _save(fig, folder / f'param_{name.replace("/", "_")}.png')
+    ax.set_ylabel(label)
+    return fig
 
 
 def _choices(study: optuna.Study, name: str, values: list) -> list | None:
@@ -101,22 +157,66 @@ def _choices(study: optuna.Study, name: str, values: list) -> list | None:
     return sorted(set(values), key=str)
 
 
-def _trajectories(out: Path, name: str, folder: Path) -> str | None:
+def _tum_paths(out: Path, name: str) -> dict[str, Path] | None:
     tum = out / 'trajectories'
     paths = {label: tum / f'{name}_{label}.tum' for label in ('gt', 'baseline', 'best')}
-    if not all(p.is_file() for p in paths.values()):
+    return paths if all(p.is_file() for p in paths.values()) else None
+
+
+def _trajectories(out: Path, name: str, folder: Path) -> Figure | None:
+    """Top view, the axes sized to the path, the legend below it."""
+    paths = _tum_paths(out, name)
+    if paths is None:
         return None
-    fig, ax = plt.subplots(figsize=(4.8, 4.8))
-    for (label, path), style in zip(paths.items(), ('k-', 'C0--', 'C3-')):
-        xy = read_tum(path).relative_to_first().positions
-        ax.plot(xy[:, 0], xy[:, 1], style, label=label)
-    ax.set_aspect('equal')
+    tracks = {label: read_tum(path).relative_to_first().positions[:, :2]
+              for label, path in paths.items()}
+    every = np.concatenate(list(tracks.values()))
+    span = np.maximum(np.ptp(every, axis=0), 1.0)
+    ratio = float(np.clip(span[1] / span[0], 0.25, 2.0))  # height / width of the path
+    height = 1.8 + 5.0 * ratio
+    fig, ax = plt.subplots(figsize=(6.4, height))
+    for (label, xy), style in zip(tracks.items(), ('k-', 'C0--', 'C3-')):
+        ax.plot(xy[:, 0], xy[:, 1], style, label={'gt': 'ground truth'}.get(label, label))
+    ax.plot(0, 0, 'ko', ms=4)
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
     ax.set_title(name)
-    ax.legend()
-    return _save(fig, folder / f'trajectory_{name}.png')
+    fig.legend(*ax.get_legend_handles_labels(), loc='lower center', ncol=3, frameon=False)
+    return _save(fig, folder / f'trajectory_{name}.png', bottom=0.45 / height)
 
 
-def _pareto(study: optuna.Study, folder: Path) -> str | None:
+def _segment_errors(out: Path, rows: list, lengths: list[float], folder: Path) -> Figure | None:
+    """The KITTI devkit's plot: translation error vs segment length, baseline and best."""
+    if not lengths:
+        return None
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    drawn = False
+    for split, style in (('train', ':'), ('test', '-')):
+        tums = [p for p in (_tum_paths(out, r[0]) for r in rows if r[1] == split) if p]
+        if not tums:
+            continue
+        for label, color in (('baseline', 'C0'), ('best', 'C3')):
+            pairs = [(read_tum(p['gt']), read_tum(p[label])) for p in tums]
+            points = []
+            for length in lengths:
+                try:
+                    points.append((length, kitti_rte(pairs, (length,)).value))
+                except MetricError:
+                    continue  # no segment this long
+            if points:
+                ax.plot(*zip(*points), 'o' + style, color=color, label=f'{label}, {split}')
+                drawn = True
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.set_xlabel('segment length [m]')
+    ax.set_ylabel('translation error [%]')
+    ax.legend(fontsize='small')
+    return _save(fig, folder / 'segment_errors.png')
+
+
+def _pareto(study: optuna.Study, label: str, folder: Path) -> Figure | None:
     if len(study.directions) < 2:
         return None
     done = [t for t in study.trials if t.state == COMPLETE]
@@ -126,37 +226,84 @@ def _pareto(study: optuna.Study, folder: Path) -> str | None:
         pts = [t.values for t in done if (t.number in front) == on_front]
         if pts:
             ax.plot(*zip(*pts), style, ms=5, label='Pareto front' if on_front else 'trial')
-    ax.set_xlabel('error')
+    ax.set_xlabel(label)
     ax.set_ylabel('ms per scan')
     ax.legend()
     return _save(fig, folder / 'pareto.png')
 
 
+def _parameter_table(study: optuna.Study) -> str:
+    """Baseline (trial 0, the node's own values) and best values side by side."""
+    base = next((t for t in study.trials if t.user_attrs.get('baseline')), None)
+    best = best_trial(study)
+    if base is None and best is None:
+        return ''
+    fixed = study.user_attrs.get(DEFINITION, {}).get('fixed', {})
+    names = sorted({*(base.params if base else {}), *(best.params if best else {})})
+
+    def cell(trial: optuna.trial.FrozenTrial | None, name: str) -> Any:
+        return '' if trial is None else trial.params.get(name, '')
+    head = (f'baseline (trial {base.number})' if base else 'baseline',
+            f'best (trial {best.number})' if best else 'best')
+    rows = [(n, cell(base, n), cell(best, n), '' if cell(base, n) == cell(best, n) else 'changed')
+            for n in names] + [(n, v, v, 'fixed') for n, v in sorted(fixed.items())]
+    return ('<table class="params"><tr><th>parameter</th>'
+            + ''.join(f'<th>{html.escape(h)}</th>' for h in head) + '<th></th></tr>'
+            + ''.join('<tr>' + ''.join(f'<td>{html.escape(_shown(c))}</td>' for c in row)
+                      + '</tr>' for row in rows) + '</table>')
+
+
+def _shown(value: Any) -> str:
+    return f'{value:.4g}' if isinstance(value, float) else str(value)
+
+
+def _summary(out: Path, study: optuna.Study) -> dict | None:
+    """The final evaluation: the study's copy, else summary.json (older tunes)."""
+    if SUMMARY_ATTR in study.user_attrs:
+        return study.user_attrs[SUMMARY_ATTR]
+    path = out / 'summary.json'
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
 def write_report(out: Path, study: optuna.Study) -> Path:
-    """Write ``out/report.html`` and its PNGs from the study and ``out/summary.json``."""
-    summary = json.loads((out / 'summary.json').read_text())
+    """Write ``out/report.html`` and its PNGs from the study (and its trajectories in out)."""
+    summary = _summary(out, study)
+    attrs = study.user_attrs
+    metric = attrs.get('metric') or (summary or {}).get('metric', 'objective')
+    unit = attrs.get('unit') or (summary or {}).get('unit', '')
+    label = f'{metric} [{unit}]' if unit else metric
+    rows = summary['rows'] if summary else []
     folder = out / 'report'
     folder.mkdir(exist_ok=True)
-    images = [('Optimisation history', _history(study, folder)),
+    images = [('Optimisation history', _history(study, label, folder)),
+              ('Intermediate values (pruning)', _intermediate(study, label, folder)),
               ('Parameter importances', _importances(study, folder))]
     params = sorted({n for t in study.trials for n in t.params})
-    images += [(f'{n}: sampled values vs objective', _parameter(study, n, folder))
+    images += [(f'{n}: sampled values vs objective', _parameter(study, n, label, folder))
                for n in params]
     images += [(f'Trajectories, {row[0]} ({row[1]})', _trajectories(out, row[0], folder))
-               for row in summary['rows']]
-    images.append(('Pareto front', _pareto(study, folder)))
+               for row in rows]
+    if metric == 'kitti':
+        images.append(('KITTI error vs segment length',
+                       _segment_errors(out, rows, attrs.get('lengths', []), folder)))
+    images.append(('Pareto front', _pareto(study, label, folder)))
     states = Counter(t.state.name for t in study.trials)
     reasons = Counter(t.user_attrs.get('fail_reason', 'pruned' if t.state.name == 'PRUNED'
                                        else '') for t in study.trials
                       if t.state.name in ('FAIL', 'PRUNED'))
     parts = [f'<h1>lidartune study {html.escape(study.study_name)}</h1>',
-             f'<p>Objective: {html.escape(summary["metric"])} [{html.escape(summary["unit"])}],'
-             ' lower is better. Trials: '
-             + ', '.join(f'{n} {html.escape(k.lower())}' for k, n in states.items()) + '.</p>',
-             '<h2>Baseline vs tuned (Table I/II layout)</h2>',
-             _markdown_table_to_html(summary_table([tuple(r) for r in summary['rows']],
-                                                   summary['unit']))]
-    if summary.get('failures'):
+             f'<p>Objective: {html.escape(label)}, lower is better. Trials: '
+             + ', '.join(f'{n} {html.escape(k.lower())}' for k, n in states.items()) + '.</p>']
+    if summary is None:
+        parts.append('<p class="note">No final evaluation yet (the study runs, or stopped '
+                     'before one): the figures show the trials so far.</p>')
+    elif not summary.get('evaluated', True):
+        parts.append(f'<p class="note">{html.escape(INTERRUPTED)}</p>')
+    parts += ['<h2>Parameters: baseline and best</h2>', _parameter_table(study)]
+    if rows:
+        parts += ['<h2>Baseline vs tuned (Table I/II layout)</h2>',
+                  _markdown_table_to_html(summary_table([tuple(r) for r in rows], unit))]
+    if summary and summary.get('failures'):
         parts.append('<h2>Failed runs of the final evaluation</h2><ul>' + ''.join(
             f'<li>{html.escape(run)}: {html.escape(reason)}</li>'
             for run, reason in summary['failures'].items()) + '</ul>')
@@ -164,13 +311,16 @@ def write_report(out: Path, study: optuna.Study) -> Path:
         parts.append('<h2>Pruned and failed trials</h2><ul>' + ''.join(
             f'<li>{n} x {html.escape(r or "unknown")}</li>' for r, n in reasons.items())
             + '</ul>')
-    for title, name in images:
-        if name:
-            parts.append(f'<h2>{html.escape(title)}</h2>'
-                         f'<img src="report/{html.escape(name)}" alt="{html.escape(title)}">')
+    for title, figure in images:
+        if figure:
+            name, axes = figure
+            parts.append(f'<h2>{html.escape(title)}</h2><figure>'
+                         f'<img src="report/{html.escape(name)}" alt="{html.escape(axes)}">'
+                         f'<figcaption>{html.escape(axes)}</figcaption></figure>')
     page = ('<!DOCTYPE html><html><head><meta charset="utf-8"><title>lidartune report</title>'
             '<style>body{font-family:sans-serif;max-width:60em;margin:auto}img{max-width:100%}'
             'table{border-collapse:collapse}td,th{border:1px solid #999;padding:2px 8px}'
+            'figcaption{color:#555;font-size:small}.note{background:#ffd;padding:4px}'
             '</style></head><body>' + '\n'.join(parts)
             + '<script>window.onload=()=>{document.body.dataset.imagesOk=[...document.images]'
             '.every(i=>i.complete&&i.naturalWidth>0)}</script></body></html>\n')
@@ -182,7 +332,8 @@ def write_report(out: Path, study: optuna.Study) -> Path:
 def _markdown_table_to_html(table: str) -> str:
     rows = [r.strip('|').split('|') for r in table.strip().splitlines() if '---' not in r]
     head, body = rows[0], rows[1:]
-    return ('<table><tr>' + ''.join(f'<th>{html.escape(c.strip())}</th>' for c in head)
+    return ('<table class="results"><tr>' + ''.join(f'<th>{html.escape(c.strip())}</th>'
+                                                    for c in head)
             + '</tr>' + ''.join('<tr>' + ''.join(
                 f'<td>{html.escape(c.strip().strip("*"))}</td>' for c in r) + '</tr>'
                 for r in body) + '</table>')

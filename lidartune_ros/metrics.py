@@ -11,13 +11,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lidartune_ros.config import ALIGNMENTS, DELTA_UNITS, KITTI_LENGTHS
 from lidartune_ros.errors import MetricError
 from lidartune_ros.trajectory import Trajectory, associate
 
-KITTI_LENGTHS = (100, 200, 300, 400, 500, 600, 700, 800)
 KITTI_STEP = 10
-ALIGNMENTS = ('none', 'origin', 'se3', 'sim3')
-DELTA_UNITS = ('frames', 'm')
 
 
 class Metric(str, enum.Enum):

@@ -1,20 +1,19 @@
 """Run one parameter set on the target over sequences and score it (the trial body)."""
 
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from lidartune_ros import pointcloud
-from lidartune_ros.config import TunerConfig
+from lidartune_ros.config import ReplayConfig, TargetConfig, TunerConfig
 from lidartune_ros.drift import loop_drift
 from lidartune_ros.errors import MetricError, NodeError, ReplayError
 from lidartune_ros.metrics import MetricResult, evaluate
-from lidartune_ros.replay import LockstepPlayer, ReplayResult, cloud_messages
+from lidartune_ros.ports import PlayerPort, Progress, ReplayResult, TargetPort
 from lidartune_ros.sequence import Sequence
-from lidartune_ros.target import Target
 from lidartune_ros.trajectory import Trajectory
 
 
@@ -70,46 +69,97 @@ def score_trajectory(cfg: TunerConfig, seq: Sequence, est: Trajectory) -> Metric
     return evaluate(obj.metric, seq.gt, est, max_diff_ns=int(obj.max_diff_ms * 1e6), **options)
 
 
+class TargetMode(Protocol):
+    """How the node is brought up, and how a parameter set reaches it with a clean state."""
+
+    def begin(self, target: TargetPort) -> None: ...
+
+    def prepare(self, target: TargetPort, values: Mapping[str, Any]) -> None: ...
+
+
+class LiveMode:
+    """``live``: set the parameters atomically on the running node, then its reset service;
+    a node we started that stopped answering is started anew."""
+
+    def __init__(self, restartable: bool) -> None:
+        self.restartable = restartable
+
+    def begin(self, target: TargetPort) -> None:
+        target.ensure_live()
+
+    def prepare(self, target: TargetPort, values: Mapping[str, Any]) -> None:
+        target.ensure_live()
+        try:
+            target.set(values)
+            target.reset()
+        except NodeError:
+            if not self.restartable:
+                raise
+            target.start()
+            target.set(values)
+            target.reset()
+
+
+class RespawnMode:
+    """``respawn``: a fresh node per run, started with the values (read at start-up)."""
+
+    def begin(self, target: TargetPort) -> None:
+        target.refuse_foreign_node()
+        target.start()  # the node's own values, described before trial 0
+
+    def prepare(self, target: TargetPort, values: Mapping[str, Any]) -> None:
+        target.start(values)
+        target.verify(values)
+
+
+def target_mode(cfg: TargetConfig) -> TargetMode:
+    """The strategy of ``target.mode``."""
+    return RespawnMode() if cfg.mode == 'respawn' else LiveMode(bool(cfg.command))
+
+
+class Replay(Protocol):
+    """How a sequence's scans go into the node."""
+
+    def __call__(self, player: PlayerPort, seq: Sequence, alive: Callable[[], bool],
+                 progress: Progress) -> ReplayResult: ...
+
+
+def replay_mode(cfg: ReplayConfig) -> Replay:
+    """The strategy of ``replay.mode``: ``lockstep`` (at most ``window`` scans in flight) or
+    ``rate`` (the recorded pace x ``rate``)."""
+    if cfg.mode == 'rate':
+        return lambda player, seq, alive, progress: player.play_rate(
+            seq, cfg.rate, alive=alive, progress=progress)
+    return lambda player, seq, alive, progress: player.play(
+        seq, alive=alive, window=cfg.window, progress=progress)
+
+
 class Evaluator:
     """Plays sequences into the target with given parameters and scores the odometry."""
 
-    def __init__(self, cfg: TunerConfig, target: Target, player: LockstepPlayer) -> None:
+    def __init__(self, cfg: TunerConfig, target: TargetPort, player: PlayerPort) -> None:
         self.cfg, self.target, self.player = cfg, target, player
-        self._messages: dict[str, list] = {}
+        self.mode, self.replay_mode = target_mode(cfg.target), replay_mode(cfg.replay)
+
+    def begin(self) -> None:
+        """Bring the node up (started if it is ours), before it is described."""
+        self.mode.begin(self.target)
 
     def prepare(self, values: Mapping[str, Any]) -> None:
         """Give the node ``values`` (plus ``fixed``) and a clean state."""
-        values = {**self.cfg.fixed, **values}
-        if self.cfg.target.mode == 'respawn':
-            self.target.start(values)
-            self.target.verify(values)
-        else:
-            self.target.ensure_live()
-            try:
-                self.target.set(values)
-                self.target.reset()
-            except NodeError:
-                if not self.target.cfg.command:
-                    raise
-                self.target.start()  # the node we started stopped answering: start it anew
-                self.target.set(values)
-                self.target.reset()
+        self.mode.prepare(self.target, {**self.cfg.fixed, **values})
 
-    def replay(self, seq: Sequence) -> ReplayResult:
-        if seq.name not in self._messages:
-            self._messages[seq.name] = cloud_messages(seq)
-        if self.cfg.replay.mode == 'rate':
-            return self.player.play_rate(seq, self._messages[seq.name], self.cfg.replay.rate,
-                                         alive=self.target.alive)
-        return self.player.play(seq, self._messages[seq.name], alive=self.target.alive,
-                                window=self.cfg.replay.window)
+    def replay(self, seq: Sequence, progress: Progress = lambda done: None) -> ReplayResult:
+        return self.replay_mode(self.player, seq, self.target.alive, progress)
 
-    def score(self, seq: Sequence, values: Mapping[str, Any]) -> SequenceScore:
-        """Fresh node state with ``values``, replay ``seq``, score it."""
+    def score(self, seq: Sequence, values: Mapping[str, Any],
+              progress: Progress = lambda done: None) -> SequenceScore:
+        """Fresh node state with ``values``, replay ``seq`` (``progress``: scans done so
+        far), score it."""
         start = time.monotonic()
         try:
             self.prepare(values)
-            played = self.replay(seq)
+            played = self.replay(seq, progress)
         except (NodeError, ReplayError) as err:
             note = self.target.death_note()
             if not note:

@@ -2,7 +2,6 @@
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 from nav_msgs.msg import Odometry
@@ -12,6 +11,7 @@ from sensor_msgs.msg import PointCloud2
 
 from lidartune_ros.bag import CLOUD_TYPE, ODOMETRY_TYPE
 from lidartune_ros.errors import ReplayError
+from lidartune_ros.ports import Progress, ReplayResult
 from lidartune_ros.ros_msgs import pose_from_odometry, stamp_to_ns, to_cloud_msg
 from lidartune_ros.sequence import Sequence
 from lidartune_ros.trajectory import Trajectory
@@ -20,15 +20,6 @@ QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                  reliability=ReliabilityPolicy.RELIABLE)
 MAX_CONSECUTIVE_TIMEOUTS = 3
 GRAPH_TOPICS = ('/parameter_events', '/rosout')  # every node has these
-
-
-@dataclass(frozen=True)
-class ReplayResult:
-    """The node's trajectory, what it missed, and its processing time per scan [s]."""
-
-    trajectory: Trajectory
-    n_missing: int
-    scan_times_s: np.ndarray
 
 
 class LockstepPlayer:
@@ -40,6 +31,13 @@ class LockstepPlayer:
         self.pub = node.create_publisher(PointCloud2, input_topic, QOS)
         self.sub = node.create_subscription(Odometry, odom_topic, self._on_odom, QOS)
         self._received: dict[int, np.ndarray] = {}
+        self._messages: dict[str, list[PointCloud2]] = {}
+
+    def messages(self, seq: Sequence) -> list[PointCloud2]:
+        """``seq``'s scans as PointCloud2 messages, built once and reused across trials."""
+        if seq.name not in self._messages:
+            self._messages[seq.name] = cloud_messages(seq)
+        return self._messages[seq.name]
 
     def _on_odom(self, msg: Odometry) -> None:
         self._received[stamp_to_ns(msg.header.stamp)] = pose_from_odometry(msg)
@@ -81,35 +79,39 @@ class LockstepPlayer:
                                      namespace, 'target.odom_topic'))
         return ': ' + '; '.join(hints) if hints else ''
 
-    def play_rate(self, seq: Sequence, messages: list[PointCloud2], rate: float = 1.0,
-                  alive: Callable[[], bool] = lambda: True) -> ReplayResult:
-        """Publish at the recorded pace x ``rate`` (for nodes that need real timing)."""
+    def play_rate(self, seq: Sequence, rate: float = 1.0, *,
+                  alive: Callable[[], bool] = lambda: True,
+                  progress: Progress = lambda done: None) -> ReplayResult:
+        """Publish at the recorded pace x ``rate`` (for nodes that need real timing);
+        ``progress`` gets the number of scans sent so far."""
         self._received.clear()
         self.wait_connected(self.scan_timeout_s)
         sent: set[int] = set()
         start, first = time.perf_counter(), int(seq.stamps_ns[0])
-        for stamp, msg in zip(seq.stamps_ns, messages):
+        for stamp, msg in zip(seq.stamps_ns, self.messages(seq)):
             due = start + (int(stamp) - first) * 1e-9 / rate
             self._spin_until(lambda d=due: time.perf_counter() >= d, 3600.0)
             if not alive():
                 raise ReplayError('node died')
             self.pub.publish(msg)
             sent.add(int(stamp))
+            progress(len(sent))
         self._spin_until(lambda: sent <= self._received.keys() or not alive(),
                          self.scan_timeout_s)
         if not alive():
             raise ReplayError('node died')
         return self._result(seq, len(sent - self._received.keys()), [])
 
-    def play(self, seq: Sequence, messages: list[PointCloud2] | None = None,
-             alive: Callable[[], bool] = lambda: True, window: int = 1) -> ReplayResult:
-        """Replay ``seq`` (or its prebuilt ``messages``); raise ReplayError if the node fails.
+    def play(self, seq: Sequence, *, alive: Callable[[], bool] = lambda: True, window: int = 1,
+             progress: Progress = lambda done: None) -> ReplayResult:
+        """Replay ``seq``; raise ReplayError if the node fails.
+        ``progress`` gets the number of scans answered (or given up on) so far.
 
         At most ``window`` scans are in flight: with 2 the next scan travels while the node
         works on the current one (no drop with a reliable QoS of depth >= 2); 1 is strict.
         The time per scan is the interval between consecutive odometry messages.
         """
-        messages = messages or cloud_messages(seq)
+        messages = self.messages(seq)
         stamps = [int(s) for s in seq.stamps_ns]
         self._received.clear()
         self.wait_connected(self.scan_timeout_s)
@@ -124,6 +126,7 @@ class LockstepPlayer:
             if not alive():
                 raise ReplayError('node died')
             now = time.perf_counter()
+            progress(k + 1)
             if got:
                 times.append(now - last)
                 last, timeouts = now, 0

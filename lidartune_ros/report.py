@@ -1,7 +1,9 @@
-"""Study outputs: best_params.yaml, trials.csv, summary.md, TUM trajectories."""
+"""Study outputs: best_params.yaml, trials.csv, summary.md, TUM trajectories, and what the
+study itself records for ``lidartune report`` and optuna-dashboard."""
 
 import csv
 import json
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -10,8 +12,46 @@ import optuna
 import yaml
 
 from lidartune_ros.atomic import atomic_open, write_atomic
-from lidartune_ros.objective import SequenceScore
-from lidartune_ros.trajectory import write_tum
+from lidartune_ros.trajectory import Trajectory, write_tum
+
+STUDY_REF = 'study.json'  # OUT/study.json: which study, in which storage (masked)
+SUMMARY_ATTR = 'summary'  # the study's copy of summary.json
+UNITS = {'kitti': '%', 'drift': 'm+rad'}  # else m (rpe, ape)
+
+
+def metric_unit(metric: str) -> str:
+    return UNITS.get(metric, 'm')
+
+
+def label_study(study: optuna.Study, metric: str, multi_objective: bool, node: str,
+                lengths: Sequence[float] = ()) -> None:
+    """Name the objectives (optuna-dashboard shows them) and record metric, unit and node."""
+    unit = metric_unit(metric)
+    names = [f'{metric} [{unit}]'] + (['ms per scan'] if multi_objective else [])
+    if study.metric_names != names:
+        with warnings.catch_warnings():  # experimental since Optuna 3.2, and still there
+            warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
+            study.set_metric_names(names)
+    attrs = {'metric': metric, 'unit': unit, 'target_node': node, 'lengths': list(lengths)}
+    for key, value in attrs.items():
+        if study.user_attrs.get(key) != value:
+            study.set_user_attr(key, value)
+
+
+def best_trial(study: optuna.Study) -> optuna.trial.FrozenTrial | None:
+    """The best trial; in a multi-objective study the Pareto trial with the lowest error."""
+    if len(study.directions) > 1:
+        front = study.best_trials
+        return min(front, key=lambda t: t.values[0]) if front else None
+    try:
+        return study.best_trial
+    except ValueError:
+        return None
+
+
+def write_study_ref(out: Path, study_name: str, masked_storage: str) -> None:
+    write_atomic(out / STUDY_REF, json.dumps({'study': study_name, 'storage': masked_storage},
+                                             indent=1))
 
 
 def write_best_params(path: Path, node_name: str, values: Mapping[str, Any]) -> None:
@@ -73,16 +113,24 @@ def summary_table(rows: Sequence[Row], unit: str) -> str:
 
 
 def write_summary_json(out: Path, study_name: str, metric: str, unit: str,
-                       rows: Sequence[Row], failures: Mapping[str, str]) -> None:
-    """What ``lidartune report`` needs besides the study: names, units, the table rows, and
-    why a run of the final evaluation failed (its row holds null)."""
-    write_atomic(out / 'summary.json', json.dumps(
-        {'study': study_name, 'metric': metric, 'unit': unit, 'rows': [list(r) for r in rows],
-         'failures': dict(failures)}, indent=1))
+                       rows: Sequence[Row], failures: Mapping[str, str],
+                       evaluated: bool = True) -> dict:
+    """The final evaluation (the table rows, why a run failed: its row holds null; whether
+    the test sequences were run), in ``out/summary.json``; returned for the study too."""
+    summary = {'study': study_name, 'metric': metric, 'unit': unit,
+               'rows': [list(r) for r in rows], 'failures': dict(failures),
+               'evaluated': evaluated}
+    write_atomic(out / 'summary.json', json.dumps(summary, indent=1))
+    return summary
+
+
+INTERRUPTED = ('Interrupted: the train values are those the trials scored; the test sequences '
+               'were not run. Rerun the same command to resume.')
 
 
 def write_summary(out: Path, study: optuna.Study, best: optuna.trial.FrozenTrial, metric: str,
-                  unit: str, rows: Sequence[Row], failures: Mapping[str, str]) -> str:
+                  unit: str, rows: Sequence[Row], failures: Mapping[str, str],
+                  evaluated: bool = True) -> str:
     counts = {s.name: 0 for s in optuna.trial.TrialState}
     for t in study.get_trials(deepcopy=False):
         counts[t.state.name] += 1
@@ -91,6 +139,7 @@ def write_summary(out: Path, study: optuna.Study, best: optuna.trial.FrozenTrial
             f'Objective: {metric} [{unit}], lower is better. Trials: '
             + ', '.join(f'{n} {k.lower()}' for k, n in counts.items() if n) + '.\n\n'
             f'Best: trial {best.number}, value {best.values[0]:.4f}.\n\n'
+            + ('' if evaluated else f'{INTERRUPTED}\n\n')
             + summary_table(rows, unit)
             + (f'\nFailed runs of the final evaluation:\n\n{failed}' if failed else '')
             + _pareto(study))
@@ -108,8 +157,9 @@ def _pareto(study: optuna.Study) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def write_trajectories(out: Path, label: str, scores: Sequence[SequenceScore]) -> None:
+def write_trajectories(out: Path, label: str, trajectories: Mapping[str, Trajectory]) -> None:
+    """``OUT/trajectories/<sequence>_<label>.tum`` for each sequence's trajectory."""
     folder = out / 'trajectories'
     folder.mkdir(exist_ok=True)
-    for score in scores:
-        write_tum(folder / f'{score.name}_{label}.tum', score.trajectory)
+    for name, trajectory in trajectories.items():
+        write_tum(folder / f'{name}_{label}.tum', trajectory)

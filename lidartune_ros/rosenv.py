@@ -7,6 +7,8 @@ benchmarks and the demo): Fast DDS with the shipped loopback profile (UDP on 127
 """
 
 import os
+import shlex
+import sys
 from collections.abc import Mapping
 
 from lidartune_ros.share import config_file
@@ -57,3 +59,17 @@ def is_loopback_environment(env: Mapping[str, str]) -> bool:
     return (env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'
             and profile.endswith(PROFILE_NAME) and os.path.isfile(profile)
             and 'ROS_DOMAIN_ID' in env)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m lidartune_ros.rosenv [DOMAIN_ID]``: ``export`` lines of the loopback
+    environment, for a shell to run everything on loopback (``eval "$(...)"``)."""
+    args = sys.argv[1:] if argv is None else argv
+    env = ros_environment(int(args[0]) if args else None, base={})
+    print('\n'.join(f'export {key}={shlex.quote(value)}' for key, value in env.items()))
+    print('unset ROS_STATIC_PEERS')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

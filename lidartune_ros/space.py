@@ -9,7 +9,7 @@ import optuna
 
 from lidartune_ros.config import ParamSpec
 from lidartune_ros.errors import ConfigError
-from lidartune_ros.target import ParamInfo
+from lidartune_ros.ports import ParamInfo
 
 
 def suggest(trial: optuna.Trial, space: Mapping[str, ParamSpec]) -> dict[str, Any]:

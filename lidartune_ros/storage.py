@@ -1,6 +1,5 @@
 """Optuna storage and sampler choice; storage URLs are only ever shown masked."""
 
-import re
 import warnings
 from collections.abc import Mapping
 from typing import Any
@@ -10,29 +9,8 @@ import optuna
 from lidartune_ros.config import SamplerConfig, StudyConfig
 from lidartune_ros.definition import ATTR, resume_name
 from lidartune_ros.errors import ConfigError
-
-_USERINFO = re.compile(r'\b([A-Za-z][A-Za-z0-9+.-]*:/+[^:/@?#\s]*:)[^?#\s]*@')
-_QUERY_SECRET = re.compile(r'(?i)([?&;](?:password|passwd|pwd|secret|token)=)[^&;#]*')
-
-
-def mask_url(url: str) -> str:
-    """Any password in a storage URL as ``***``: ``user:pw@``, ``:pw@`` (no user), a
-    single-slash ``scheme:/u:pw@``, up to the last ``@``, and ``?password=pw``; also
-    inside an error message that quotes the URL."""
-    return _QUERY_SECRET.sub(r'\1***', _USERINFO.sub(r'\1***@', url))
-
-
-def driver_url(url: str) -> str:
-    """``postgresql://`` on the installed driver: SQLAlchemy 2.1 takes psycopg 3 for it, the
-    lock file installs psycopg2, so the documented form is mapped to ``postgresql+psycopg2``
-    unless psycopg 3 is there. Explicit drivers (``postgresql+...://``) stay as given."""
-    if not url.startswith('postgresql://'):
-        return url
-    try:
-        import psycopg  # noqa: F401 - SQLAlchemy's default driver for postgresql://
-    except ImportError:
-        return 'postgresql+psycopg2://' + url[len('postgresql://'):]
-    return url
+from lidartune_ros.storage_url import driver_url, mask_url
+from lidartune_ros.workers import HEARTBEAT_S
 
 
 def scan_rate_constraint(trial: optuna.trial.FrozenTrial) -> tuple[float]:
@@ -58,7 +36,6 @@ def make_pruner(name: str) -> optuna.pruners.BasePruner:
     return optuna.pruners.NopPruner()
 
 
-HEARTBEAT_S = 5
 GRACE_S = 20
 
 

@@ -29,6 +29,8 @@ from lidartune_ros.errors import (
 )
 from lidartune_ros.html_report import write_report
 from lidartune_ros.objective import Evaluator, SequenceScore, aggregate
+from lidartune_ros.ports import as_declared
+from lidartune_ros.progress import scan_bar
 from lidartune_ros.sequence import Sequence
 from lidartune_ros.space import (
     baseline,
@@ -40,7 +42,7 @@ from lidartune_ros.space import (
 )
 from lidartune_ros.stop_rules import why_stop
 from lidartune_ros.storage import open_study
-from lidartune_ros.target import as_declared
+from lidartune_ros.storage_url import mask_url
 from lidartune_ros.trajectory import write_tum
 from lidartune_ros.workers import TrialGate, counted_trials, heartbeat, run_shared, worker_id
 
@@ -163,6 +165,10 @@ class Tuner:
                         'with --study %s)', study_name, self.study.study_name,
                         self.study.study_name)
         self.study_name = self.study.study_name
+        report.label_study(self.study, obj.metric, obj.multi_objective, evaluator.target.name,
+                           obj.lengths if obj.metric == 'kitti' else ())
+        out.mkdir(parents=True, exist_ok=True)
+        report.write_study_ref(out, self.study_name, mask_url(storage))
 
     def _infer_space(self) -> dict:
         auto = self.cfg.auto_space
@@ -193,7 +199,9 @@ class Tuner:
             scores = []
             for index in self.order(trial):
                 seq = self.data.train[index]
-                score = self.evaluator.score(seq, values)
+                with scan_bar(len(seq.stamps_ns), f'{_trial_name(trial)} {seq.name}',
+                              self._eta) as tick:
+                    score = self.evaluator.score(seq, values, tick)
                 scores.append(score)
                 trial.set_user_attr(f'seq.{seq.name}', score.value)
                 LOG.info('  trial %d  %-28s %s = %.4f  (%.1f s, %.1f ms/scan)', trial.number,
@@ -227,7 +235,7 @@ class Tuner:
             raise
 
     def _log_trial(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
-        best = best_trial(study)
+        best = report.best_trial(study)
         value = 'n/a' if trial.values is None else '/'.join(f'{v:.4f}' for v in trial.values)
         best_txt = 'n/a' if best is None else f'{best.values[0]:.4f}'
         self._done_here += 1
@@ -235,12 +243,14 @@ class Tuner:
         per_trial = (time.monotonic() - self._started) / self._done_here
         remaining = max(self.cfg.study.n_trials - counted, 0)
         eta = remaining * per_trial / self.cfg.study.workers
-        LOG.info('trial %d %s value=%s best=%s  [%d/%d, ETA %s]', trial.number, trial.state.name,
-                 value, best_txt, counted, self.cfg.study.n_trials, _duration(eta))
+        self._eta = f'study ETA {_duration(eta)}'
+        LOG.info('%s %s value=%s best=%s  [%d/%d, ETA %s]  %s', _trial_name(trial),
+                 trial.state.name, value, best_txt, counted, self.cfg.study.n_trials,
+                 _duration(eta), _params_text(trial.params))
 
     def run(self, n_trials: int) -> None:
         """Run until the study holds ``n_trials`` trials, shared with any other worker."""
-        self._started, self._done_here = time.monotonic(), 0
+        self._started, self._done_here, self._eta = time.monotonic(), 0, ''
         gate = TrialGate(self.storage, self.study_name)
         with gate():
             if not self.study.get_trials(deepcopy=False):  # trial 0: the node's own values
@@ -267,7 +277,7 @@ class Tuner:
                 self._tell(trial, state=optuna.trial.TrialState.FAIL)
                 raise
         self._log_trial(self.study, frozen)
-        self.control.trial_finished(self.study, frozen, best_trial(self.study))
+        self.control.trial_finished(self.study, frozen, report.best_trial(self.study))
 
     def _tell(self, trial: optuna.Trial, values: Any = None,
               state: optuna.trial.TrialState | None = None) -> optuna.trial.FrozenTrial:
@@ -297,18 +307,36 @@ class Tuner:
                 results.append(err)
         return results
 
-    def finish(self) -> str:
-        """Write best_params.yaml, trials.csv, summary.md and trajectories; return the table."""
+    def finish(self, evaluate: bool = True) -> str:
+        """Write best_params.yaml, trials.csv, summary.md, the report and trajectories; return
+        the table. ``evaluate`` False (interrupted): no replay, the trials' own train scores."""
         self.out.mkdir(parents=True, exist_ok=True)
         report.write_trials_csv(self.out / 'trials.csv', self.study)
-        chosen = best_trial(self.study)
+        chosen = report.best_trial(self.study)
         if chosen is None:  # an older study's best_params.yaml would pass for this one's
             (self.out / 'best_params.yaml').unlink(missing_ok=True)
             raise StudyError('no trial completed, so there are no best parameters: '
                              f'{self.out / "trials.csv"} has each trial\'s fail_reason')
-        best = dict(chosen.params)
         report.write_best_params(self.out / 'best_params.yaml', self.evaluator.target.name,
                                  self.ros_params(chosen))
+        rows, failures = self._evaluate(chosen) if evaluate else (self._scored(chosen), {})
+        unit = report.metric_unit(self.cfg.objective.metric)
+        (self.out / 'trajectories').mkdir(exist_ok=True)
+        for seq in [*self.data.train_raw, *self.data.test]:
+            if seq.gt is not None:
+                write_tum(self.out / 'trajectories' / f'{seq.name}_gt.tum', seq.gt)
+        summary = report.write_summary_json(self.out, self.study_name, self.cfg.objective.metric,
+                                            unit, rows, failures, evaluate)
+        self.study.set_user_attr(report.SUMMARY_ATTR, summary)
+        table = report.write_summary(self.out, self.study, chosen, self.cfg.objective.metric,
+                                     unit, rows, failures, evaluate)
+        write_report(self.out, self.study)
+        return table
+
+    def _evaluate(self, chosen: optuna.trial.FrozenTrial
+                  ) -> tuple[list[report.Row], dict[str, str]]:
+        """Baseline and best replayed on every train (un-augmented) and test sequence."""
+        best = dict(chosen.params)
         rows, failures = [], {}
         for split, seqs in (('train', self.data.train_raw), ('test', self.data.test)):
             if not seqs:
@@ -316,43 +344,41 @@ class Tuner:
             scores = {'baseline': self.evaluate_split(self.baseline, seqs),
                       'best': self.evaluate_split(best, seqs)}
             for label, results in scores.items():
-                report.write_trajectories(self.out, label, [r for r in results
-                                                            if isinstance(r, SequenceScore)])
+                report.write_trajectories(self.out, label, {
+                    r.name: r.trajectory for r in results if isinstance(r, SequenceScore)})
                 for seq, result in zip(seqs, results):
                     if not isinstance(result, SequenceScore):
                         LOG.warning('%s with the %s parameters: %s', seq.name, label, result)
                         failures[f'{seq.name} ({label})'] = str(result)
             rows += [(seq.name, split, _value(b), _value(t))
                      for seq, b, t in zip(seqs, scores['baseline'], scores['best'])]
-        unit = {'kitti': '%', 'drift': 'm+rad'}.get(self.cfg.objective.metric, 'm')
-        (self.out / 'trajectories').mkdir(exist_ok=True)
-        for seq in [*self.data.train_raw, *self.data.test]:
-            if seq.gt is not None:
-                write_tum(self.out / 'trajectories' / f'{seq.name}_gt.tum', seq.gt)
-        report.write_summary_json(self.out, self.study_name, self.cfg.objective.metric, unit,
-                                  rows, failures)
-        table = report.write_summary(self.out, self.study, chosen, self.cfg.objective.metric,
-                                     unit, rows, failures)
-        write_report(self.out, self.study)
-        return table
+        return rows, failures
+
+    def _scored(self, chosen: optuna.trial.FrozenTrial) -> list[report.Row]:
+        """Train rows from what the baseline trial and ``chosen`` scored (no replay)."""
+        base = next((t for t in self.study.get_trials(deepcopy=False)
+                     if t.user_attrs.get('baseline')), None)
+
+        def scored(trial: optuna.trial.FrozenTrial | None, name: str) -> float | None:
+            return None if trial is None else trial.user_attrs.get(f'seq.{name}')
+        return [(seq.name, 'train', scored(base, seq.name), scored(chosen, seq.name))
+                for seq in self.data.train_raw]
 
 
 def _value(result: SequenceScore | LidartuneError) -> float | None:
     return result.value if isinstance(result, SequenceScore) else None
 
 
+def _trial_name(trial: optuna.Trial | optuna.trial.FrozenTrial) -> str:
+    return f'trial {trial.number}' + (' (baseline)' if trial.user_attrs.get('baseline') else '')
+
+
+def _params_text(params: dict[str, Any]) -> str:
+    return ' '.join(f'{name}={value:.4g}' if isinstance(value, float) else f'{name}={value}'
+                    for name, value in params.items())
+
+
 def _duration(seconds: float) -> str:
     minutes, secs = divmod(int(seconds), 60)
     hours, minutes = divmod(minutes, 60)
     return f'{hours}h{minutes:02d}m' if hours else f'{minutes}m{secs:02d}s'
-
-
-def best_trial(study: optuna.Study) -> optuna.trial.FrozenTrial | None:
-    """The best trial; in a multi-objective study the Pareto trial with the lowest error."""
-    if len(study.directions) > 1:
-        front = study.best_trials
-        return min(front, key=lambda t: t.values[0]) if front else None
-    try:
-        return study.best_trial
-    except ValueError:
-        return None

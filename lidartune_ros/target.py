@@ -9,7 +9,6 @@ import sys
 import tempfile
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +22,7 @@ from std_srvs.srv import Trigger
 from lidartune_ros.config import TargetConfig
 from lidartune_ros.errors import NodeError
 from lidartune_ros.guard import die_with_parent
+from lidartune_ros.ports import ParamInfo, as_declared
 
 # How long a new participant may take to discover a node already on its domain: measured
 # 0.01-1 s on an idle 2-core machine, up to 3 s with both cores busy.
@@ -30,29 +30,6 @@ DISCOVERY_S = 5.0
 ERROR_WORDS = re.compile(r'error|fail|exception|abort|fatal|segmentation', re.IGNORECASE)
 TYPE_NAMES = {ParameterType.PARAMETER_BOOL: 'bool', ParameterType.PARAMETER_INTEGER: 'integer',
               ParameterType.PARAMETER_DOUBLE: 'double', ParameterType.PARAMETER_STRING: 'string'}
-
-
-@dataclass(frozen=True)
-class ParamInfo:
-    """What the node says of one parameter."""
-
-    name: str
-    type: str
-    value: Any
-    read_only: bool = False
-    low: float | None = None
-    high: float | None = None
-    description: str = ''
-
-
-def as_declared(value: Any, kind: str | None) -> Any:
-    """``value`` as a parameter of type ``kind`` (``double``: 100 -> 100.0, which rclcpp
-    requires), numpy scalars as Python ones."""
-    if hasattr(value, 'item'):
-        value = value.item()
-    if kind == 'double' and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    return value
 
 
 def find_executable(name: str) -> str | None:

@@ -5,6 +5,8 @@ import logging
 import os
 import signal
 import tempfile
+import threading
+import time
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import replace
@@ -29,13 +31,12 @@ from lidartune_ros.network import Network, network_mode, target_network, user_do
 from lidartune_ros.objective import Evaluator
 from lidartune_ros.replay import LockstepPlayer
 from lidartune_ros.rosenv import with_shm_profile
-from lidartune_ros.storage import mask_url
+from lidartune_ros.storage_url import STORAGE_ENV, mask_url
 from lidartune_ros.study import Tuner, load_data
 from lidartune_ros.target import Target
 from lidartune_ros.workers import FILE_SCHEMES, spawn_workers, worker_seed
 
 LOG = logging.getLogger('lidartune')
-STORAGE_ENV = 'LIDARTUNE_STORAGE'  # the storage URL, kept off command lines
 CONTROL, RUN, PAUSE, STOP = 'control', 'run', 'pause', 'stop'  # the study's steering attribute
 SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out', 'workers': 0,
             'new_study': False, 'force_resume': False, 'pool_worker': False, 'network': ''}
@@ -117,9 +118,8 @@ class TunerNode(Node):
             self.best_pub.publish(String(data=yaml.safe_dump(params)))
 
     def hold(self) -> bool:
-        self.executor.spin_once(timeout_sec=0)
-        while (state := self._state()) == PAUSE:
-            self.executor.spin_once(timeout_sec=0.5)
+        while (state := self._state()) == PAUSE:  # the services answer in the spin thread
+            time.sleep(0.5)
         return state == STOP
 
 
@@ -213,26 +213,26 @@ def _check_out(out: Path) -> None:
 
 
 @contextmanager
-def target_side(tuner: TunerNode, network: Network) -> Iterator[Node]:
-    """The rclpy node that talks to the target: the tuner itself (``inherit``), or, on
-    loopback, a node in a context of its own on the private domain, found only on this host."""
-    if network.domain_id is None:
-        yield tuner
-        return
-    context = Context()
-    saved = {var: os.environ.get(var) for var in ('ROS_AUTOMATIC_DISCOVERY_RANGE',
-                                                  'ROS_STATIC_PEERS')}
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # rcl reads both at init
-    os.environ.pop('ROS_STATIC_PEERS', None)
-    try:
-        rclpy.init(context=context, domain_id=network.domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
-    finally:
-        for var, value in saved.items():
-            if value is None:
-                os.environ.pop(var, None)
-            else:
-                os.environ[var] = value
+def target_side(network: Network) -> Iterator[Node]:
+    """The rclpy node that talks to the target, with an executor of its own: in the tuner's
+    context (``inherit``), or on loopback in a context of its own on the private domain,
+    found only on this host."""
+    context = None
+    if network.domain_id is not None:
+        context = Context()
+        saved = {var: os.environ.get(var) for var in ('ROS_AUTOMATIC_DISCOVERY_RANGE',
+                                                      'ROS_STATIC_PEERS')}
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # rcl reads both at init
+        os.environ.pop('ROS_STATIC_PEERS', None)
+        try:
+            rclpy.init(context=context, domain_id=network.domain_id,
+                       signal_handler_options=SignalHandlerOptions.NO)
+        finally:
+            for var, value in saved.items():
+                if value is None:
+                    os.environ.pop(var, None)
+                else:
+                    os.environ[var] = value
     node = Node('lidartune_player', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -240,7 +240,8 @@ def target_side(tuner: TunerNode, network: Network) -> Iterator[Node]:
         yield node
     finally:
         node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        if context is not None:
+            rclpy.try_shutdown(context=context)
 
 
 def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
@@ -258,6 +259,9 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
     node = TunerNode(overrides or {})
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    # ~/stop, ~/pause, ~/resume and the parameters answer at any time, mid-trial too
+    spinner = threading.Thread(target=executor.spin, name='lidartune_tuner', daemon=True)
+    spinner.start()
     rosout = RosoutHandler(node)
     LOG.addHandler(rosout)
     try:
@@ -265,6 +269,8 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
             return _run(node, stack)
     finally:
         LOG.removeHandler(rosout)
+        executor.shutdown()
+        spinner.join(5.0)
         node.destroy_node()
         rclpy.try_shutdown()
 
@@ -283,7 +289,7 @@ def _run(node: TunerNode, stack: ExitStack) -> int:
              len(data.train) - len(data.train_raw), len(data.test))
     network = target_network(cfg.target.network)
     stack.callback(network.release)
-    side = stack.enter_context(target_side(node, network))
+    side = stack.enter_context(target_side(network))
     LOG.info('%s on %s; this tuner (%s) on ROS_DOMAIN_ID %d', cfg.target.node,
              'your ROS network' if network.domain_id is None else
              f'loopback, ROS_DOMAIN_ID {network.domain_id} (private)',
@@ -291,18 +297,15 @@ def _run(node: TunerNode, stack: ExitStack) -> int:
     target = Target(side, cfg.target, network.env, out,
                     shared_domain=network.domain_id is None)
     stack.callback(target.stop)
-    if cfg.target.mode == 'respawn':
-        target.refuse_foreign_node()
-        target.start()
-    else:
-        target.ensure_live()
     player = LockstepPlayer(side, cfg.target.input_topic, cfg.target.odom_topic,
                             cfg.replay.scan_timeout_s, target_node=target.name)
+    evaluator = Evaluator(cfg, target, player)
+    evaluator.begin()
     node.target_name = target.name
     resume = ('force' if node.setting('force_resume') else
               'new' if node.setting('new_study') else 'check')
-    tuner = Tuner(cfg, Evaluator(cfg, target, player), data, out, storage, cfg.study.name,
-                  control=node, resume=resume)
+    tuner = Tuner(cfg, evaluator, data, out, storage, cfg.study.name, control=node,
+                  resume=resume)
     node.steer_study(tuner.study, reset=not node.setting('pool_worker'))
     node.params_of = tuner.ros_params
     pool = [] if node.setting('pool_worker') else spawn_workers(
@@ -314,7 +317,8 @@ def _run(node: TunerNode, stack: ExitStack) -> int:
         finished = True
     except KeyboardInterrupt:
         interrupted = True
-        LOG.warning('interrupted: the running trial is marked FAIL; writing outputs')
+        LOG.warning('interrupted: the running trial is marked FAIL; writing the outputs '
+                    '(Ctrl-C again to skip them)')
     except StudyError:
         if not node.setting('pool_worker'):
             report.write_trials_csv(out / 'trials.csv', tuner.study)
@@ -328,8 +332,13 @@ def _run(node: TunerNode, stack: ExitStack) -> int:
                             proc.returncode, out / f'worker{index}.log')
     if node.setting('pool_worker'):
         return 130 if interrupted else 0
-    if interrupted:
-        report.write_trials_csv(out / 'trials.csv', tuner.study)
+    if interrupted:  # the outputs for the trials so far, without replaying anything
+        try:
+            print(tuner.finish(evaluate=False))
+            LOG.info('outputs for the trials so far in %s; rerun the same command to resume',
+                     out)
+        except StudyError:  # no trial completed: trials.csv is written, nothing else to say
+            pass
         return 130
     print(tuner.finish())
     LOG.info('outputs in %s', out)

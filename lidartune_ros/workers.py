@@ -23,13 +23,14 @@ import optuna
 from optuna.storages import BaseStorage
 
 from lidartune_ros.guard import die_with_parent
-from lidartune_ros.storage import HEARTBEAT_S, driver_url, mask_url
+from lidartune_ros.storage_url import driver_url, mask_url
 
 LOG = logging.getLogger('lidartune')
 
 WAITING, RUNNING = optuna.trial.TrialState.WAITING, optuna.trial.TrialState.RUNNING
 FAIL = optuna.trial.TrialState.FAIL
 COUNTED = (WAITING, RUNNING, optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+HEARTBEAT_S = 5  # a running trial's heartbeat period [s]
 FILE_SCHEMES = ('sqlite:///', 'journal:///')  # storages in one file on one host
 
 

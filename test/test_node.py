@@ -8,7 +8,7 @@ import pytest
 
 from lidartune_ros.config import TargetConfig
 from lidartune_ros.errors import NodeError
-from lidartune_ros.replay import LockstepPlayer, cloud_messages
+from lidartune_ros.replay import LockstepPlayer
 from lidartune_ros.rosenv import is_loopback_environment, ros_environment
 from lidartune_ros.target import Target
 
@@ -103,8 +103,7 @@ def test_set_and_reset_changes_behaviour(target, player, small_seq):
 def test_rate_mode_replays_at_the_recorded_pace(target, player, small_seq):
     target.reset()
     start = time.perf_counter()
-    result = player.play_rate(small_seq, cloud_messages(small_seq), rate=1.0,
-                              alive=target.alive)
+    result = player.play_rate(small_seq, rate=1.0, alive=target.alive)
     took = time.perf_counter() - start
     span = (small_seq.stamps_ns[-1] - small_seq.stamps_ns[0]) * 1e-9
     assert took >= span

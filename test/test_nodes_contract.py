@@ -1,14 +1,18 @@
 """What every bundled node promises, run over each of them through real ROS services."""
 
+from dataclasses import replace
+
 import numpy as np
 import numpy.lib.recfunctions as rfn
 import pytest
 
-from lidartune_ros.config import TargetConfig
+from lidartune_ros.config import ObjectiveConfig, ReplayConfig, TargetConfig, TunerConfig
+from lidartune_ros.objective import Evaluator
 from lidartune_ros.replay import LockstepPlayer
 from lidartune_ros.rosenv import ros_environment
 from lidartune_ros.sequence import Sequence
 from lidartune_ros.target import Target
+from lidartune_ros.trajectory import Trajectory
 
 NODES = {
     'kiss_icp_node': (['lidartune', 'kiss-icp-node'], '/kiss/odometry'),
@@ -37,7 +41,8 @@ def node(request, ros_node, tmp_path_factory):
     target = Target(ros_node, TargetConfig(
         node=f'/{request.param}', odom_topic=odom_topic,
         command=[*command, '--ros-args', '-r', 'pointcloud_topic:=/points',
-                 '-p', 'data.deskew:=true']), ros_environment(), work)
+                 '-p', 'data.deskew:=true', '-p', 'registration.max_num_threads:=1']),
+        ros_environment(), work)  # GenZ-ICP has no such parameter: the node ignores it
     target.start()
     yield target, LockstepPlayer(ros_node, '/points', odom_topic, scan_timeout_s=10.0), work
     target.stop()
@@ -56,3 +61,44 @@ def test_clouds_without_usable_time_are_registered_without_deskew(node, small_se
         assert np.isfinite(result.trajectory.poses).all(), how
     log = (work / 'node.log').read_text()
     assert log.count('registering without deskew') == 1, log  # one warning per node
+
+
+def _first(seq: Sequence, n: int) -> Sequence:
+    return Sequence(f'{seq.name}_{n}', seq.stamps_ns[:n], seq.clouds[:n], seq.frame_id,
+                    Trajectory(seq.gt.stamps_ns[:n], seq.gt.poses[:n]))
+
+
+REPLAYS = {'lockstep window 1': ReplayConfig(window=1),
+           'lockstep window 2': ReplayConfig(window=2),
+           'rate': ReplayConfig(mode='rate', rate=2.0)}
+
+
+@pytest.mark.parametrize('mode', ['live', 'respawn'])
+def test_every_mode_and_player_applies_the_values_on_a_clean_node(node, mode, small_seq,
+                                                                 request):
+    """Each bundled node x target mode x player: the values are the node's, the same values
+    give the same poses (the map was cleared), the players agree, another value differs."""
+    target, player, _ = node
+    if target.name == '/genz_icp_node' and mode == 'live':
+        request.applymarker(pytest.mark.xfail(strict=True, reason=(
+            'the genz-icp wheel keeps state across pipeline instances in one process: a '
+            'reset gives other poses for the same values (deterministically); tune GenZ-ICP '
+            'in respawn mode')))
+    seq = _first(small_seq, 12)
+    base = TunerConfig(target=replace(target.cfg, mode=mode),
+                       objective=ObjectiveConfig(metric='rpe'))
+    runs = {}
+    for name, replay_cfg in REPLAYS.items():
+        evaluator = Evaluator(replace(base, replay=replay_cfg), target, player)
+        for voxel in (1.0, 1.0, 0.4):
+            evaluator.prepare({'mapping.voxel_size': voxel})
+            assert target.get(['mapping.voxel_size'])['mapping.voxel_size'] == voxel, name
+            played = evaluator.replay(seq)
+            assert played.n_missing == 0 and target.alive(), name
+            runs.setdefault(name, []).append(played.trajectory.poses)
+        first, again, other = runs[name]
+        np.testing.assert_allclose(again, first, atol=1e-6, err_msg=f'{name}: not reset')
+        assert np.abs(other - first).max() > 1e-4, f'{name}: voxel_size not applied'
+    for name in REPLAYS:  # lockstep with 1 or 2 in flight and paced replay: the same poses
+        np.testing.assert_allclose(runs[name][0], runs['lockstep window 1'][0], atol=1e-6,
+                                   err_msg=name)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'matplotlib': 'python3-matplotlib',
-        'yaml': 'python3-yaml', 'sqlalchemy': 'python3-sqlalchemy',
+        'yaml': 'python3-yaml', 'sqlalchemy': 'python3-sqlalchemy', 'tqdm': 'python3-tqdm',
         'rosbags': 'python3-rosbags-pip',
         'psycopg': 'python3-psycopg2'}  # psycopg 3 is optional: psycopg2 drives postgresql://
 

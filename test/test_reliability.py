@@ -62,13 +62,17 @@ def _wait_mid_trial(out: Path, completed: int) -> None:
     assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
 
 
-@pytest.mark.parametrize('sigint_ignored', [False, True], ids=['foreground', 'background'])
-def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag, sigint_ignored):
+@pytest.mark.parametrize(('sigint_ignored', 'sig'), [(False, signal.SIGINT),
+                                                     (True, signal.SIGINT),
+                                                     (False, signal.SIGTERM)],
+                         ids=['foreground', 'background', 'sigterm'])
+def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag, sigint_ignored,
+                                                        sig):
     out = tmp_path / 'out'
     tuner = _start_tuner(_config(tmp_path, small_bag, 50), out, sigint_ignored)
     try:
         _wait_mid_trial(out, 2)
-        tuner.send_signal(signal.SIGINT)
+        tuner.send_signal(sig)
         log, _ = tuner.communicate(timeout=60)
     finally:
         tuner.kill()
@@ -80,6 +84,10 @@ def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag, sig
     assert [t.user_attrs.get('fail_reason') for t in failed] == ['interrupted']
     assert (out / 'trials.csv').read_text().count('\n') == len(study.trials) + 1
     assert 'Traceback' not in log
+    # the outputs for the trials so far, as ~/stop writes them, without the final replays
+    assert (out / 'best_params.yaml').is_file() and (out / 'report.html').is_file()
+    assert 'Interrupted: the train values are those the trials scored' in \
+        (out / 'summary.md').read_text()
 
 
 @pytest.fixture(scope='module')

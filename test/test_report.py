@@ -1,5 +1,6 @@
 """The HTML report: every figure written and rendered (headless Chromium when installed)."""
 
+import json
 import re
 import shutil
 import subprocess
@@ -9,8 +10,10 @@ import optuna
 import pytest
 
 from lidartune_ros.html_report import write_report
-from lidartune_ros.report import write_summary_json
+from lidartune_ros.report import label_study, write_summary_json
 from lidartune_ros.trajectory import Trajectory, write_tum
+
+from conftest import cli
 
 CHROMIUM = shutil.which('chromium') or shutil.which('chromium-browser')
 
@@ -19,6 +22,9 @@ CHROMIUM = shutil.which('chromium') or shutil.which('chromium-browser')
 def study_out(tmp_path, small_seq):
     study = optuna.create_study(storage=f'sqlite:///{tmp_path / "study.db"}', study_name='r',
                                 sampler=optuna.samplers.RandomSampler(seed=0))
+    label_study(study, 'kitti', False, '/kiss_icp_node', lengths=[5.0, 10.0, 20.0])
+    study.enqueue_trial({'mapping.voxel_size': 1.0, 'k': 5, 'registration.kind': 'gicp',
+                         'data.deskew': True}, user_attrs={'baseline': True})
     for _ in range(8):
         trial = study.ask()
         x, n = trial.suggest_float('mapping.voxel_size', 0.2, 2.0), trial.suggest_int('k', 1, 9)
@@ -36,21 +42,85 @@ def study_out(tmp_path, small_seq):
     drift[:, 1, 3] += np.linspace(0, 1, len(gt))
     for label, poses in (('gt', gt.poses), ('baseline', drift), ('best', gt.poses)):
         write_tum(folder / f'small_test_{label}.tum', Trajectory(gt.stamps_ns, poses))
-    write_summary_json(tmp_path, 'r', 'kitti', '%', [('small_test', 'test', 1.2, 0.8)], {})
+    study.set_user_attr('summary', write_summary_json(
+        tmp_path, 'r', 'kitti', '%', [('small_test', 'test', 1.2, 0.8)], {}))
     return tmp_path, study
 
 
-def test_report_has_every_figure_and_the_table(study_out):
+def _figures(page: str) -> dict[str, str]:
+    """Each image of the page: its file name -> its caption (what the axes show)."""
+    return {src.split('/')[-1]: alt for src, alt in
+            re.findall(r'<img src="([^"]+)" alt="([^"]*)"', page)}
+
+
+def test_report_has_every_figure_the_tables_and_labelled_axes(study_out):
     out, study = study_out
     page = write_report(out, study).read_text()
-    images = re.findall(r'<img src="([^"]+)"', page)
-    names = {p.split('/')[-1] for p in images}
+    figures = _figures(page)
     assert {'history.png', 'importances.png', 'param_mapping.voxel_size.png', 'param_k.png',
             'param_registration.kind.png', 'param_data.deskew.png',
-            'trajectory_small_test.png'} <= names
-    for src in images:
-        assert (out / src).stat().st_size > 1000
+            'trajectory_small_test.png', 'segment_errors.png'} <= set(figures)
+    for name in figures:
+        assert (out / 'report' / name).stat().st_size > 1000
+    assert figures['history.png'] == 'kitti [%] vs trial'
+    assert figures['param_data.deskew.png'] == 'kitti [%] vs data.deskew'
+    assert figures['trajectory_small_test.png'] == 'y [m] vs x [m]'
+    assert figures['segment_errors.png'] == 'translation error [%] vs segment length [m]'
     assert '1 x node died' in page and '-33.3 %' in page
+    table = re.search(r'<table class="params">(.*?)</table>', page)[1]
+    best = study.best_trial
+    assert f'<th>baseline (trial 0)</th><th>best (trial {best.number})</th>' in table
+    assert f'<td>mapping.voxel_size</td><td>1</td><td>{best.params["mapping.voxel_size"]:.4g}' \
+        in table
+
+
+@pytest.mark.parametrize(('name', 'ticks'), [('data.deskew', ['False', 'True']),
+                                             ('registration.kind', ['gicp', 'ndt'])])
+def test_bool_and_categorical_parameters_are_drawn_per_choice(study_out, name, ticks):
+    """A column per choice, not a 0.0-1.0 axis."""
+    import matplotlib.pyplot as plt
+
+    from lidartune_ros.html_report import draw_parameter
+    fig = draw_parameter(study_out[1], name, 'kitti [%]')
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ticks
+    assert ax.get_xlim() == (-0.5, 1.5)
+    plt.close(fig)
+
+
+def test_pruned_studies_show_the_intermediate_values(tmp_path):
+    study = optuna.create_study(storage=f'sqlite:///{tmp_path / "p.db"}', study_name='p')
+    for number in range(6):
+        trial = study.ask()
+        trial.suggest_float('x', 0, 1)
+        for step in range(3 if number % 2 == 0 else 1):
+            trial.report(1.0 + number + step, step)
+        study.tell(trial, 1.0 + number if number % 2 == 0 else None,
+                   state=None if number % 2 == 0 else optuna.trial.TrialState.PRUNED)
+    page = write_report(tmp_path, study).read_text()
+    assert _figures(page)['intermediate.png'] == 'objective vs training run (step)'
+    assert 'No final evaluation yet' in page  # no summary: the figures of the trials so far
+
+
+def test_lidartune_report_finds_the_study_where_the_tune_put_it(study_out, tmp_path):
+    out, study = study_out
+    elsewhere = tmp_path / 'db'
+    elsewhere.mkdir()
+    storage = f'sqlite:///{elsewhere / "s.db"}'
+    optuna.copy_study(from_study_name='r', from_storage=f'sqlite:///{out / "study.db"}',
+                      to_storage=storage)
+    (out / 'study.db').unlink()
+    (out / 'summary.json').unlink()  # what a Ctrl-C before the end leaves: the study only
+    (out / 'study.json').write_text(json.dumps({'study': 'r', 'storage': storage}))
+    result = cli('report', str(out))
+    assert result.returncode == 0, result.stderr
+    assert '-33.3 %' in (out / 'report.html').read_text()
+    (out / 'study.json').write_text(json.dumps(
+        {'study': 'r', 'storage': 'postgresql://tuner:***@db-host/studies'}))
+    result = cli('report', str(out))
+    assert result.returncode == 2 and 'Traceback' not in result.stderr
+    assert result.stderr.strip().endswith('give its password with --storage URL or '
+                                          '$LIDARTUNE_STORAGE')
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason='chromium not installed (.ci/run installs it)')
@@ -64,6 +134,9 @@ def test_every_image_renders_in_headless_chromium(study_out, tmp_path):
                           '--dump-dom', page.as_uri()],
                          capture_output=True, text=True, timeout=120)
     assert 'data-images-ok="true"' in dom.stdout, dom.stderr[-2000:]
+    rendered = _figures(dom.stdout)  # as Chromium built the page
+    assert rendered['history.png'] == 'kitti [%] vs trial' and len(rendered) >= 8
+    assert '<table class="params">' in dom.stdout and '<table class="results">' in dom.stdout
     shot = subprocess.run([CHROMIUM, '--headless', '--no-sandbox', '--disable-gpu',
                            '--disable-background-networking', '--no-first-run',
                            f'--user-data-dir={tmp_path / "profile2"}', '--window-size=1200,2400',

@@ -62,8 +62,9 @@ def test_ros2_run_the_tuner_with_workers_watch_and_stop_it(workspace, tmp_path, 
         trial = _ros2(workspace, 'topic', 'echo', '--once', '--no-daemon',
                       '/lidartune_tuner/trial', 'std_msgs/msg/String', timeout=180)
         assert '"number": ' in trial and '"state": ' in trial
+        # --timeout: discovery without the daemon takes longer than its 1 s on a busy host
         assert 'Integer value is: 60' in _ros2(workspace, 'param', 'get', '--no-daemon',
-                                               '/lidartune_tuner', 'n_trials')
+                                               '--timeout', '10', '/lidartune_tuner', 'n_trials')
         assert 'success=True' in _ros2(workspace, 'service', 'call', '/lidartune_tuner/stop',
                                        'std_srvs/srv/Trigger')
         log, _ = tuner.communicate(timeout=180)

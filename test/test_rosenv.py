@@ -35,3 +35,17 @@ def test_environment_for_child_processes():
     assert not is_loopback_environment({'PATH': '/bin'})
     with pytest.raises(ValueError, match='ROS_DOMAIN_ID'):
         ros_environment(300)
+
+
+def test_a_shell_gets_the_loopback_environment_from_the_module():
+    """What scripts/demo runs: ``eval "$(python -m lidartune_ros.rosenv 42)"``."""
+    import os
+    import subprocess
+    import sys
+    shell = subprocess.run(
+        ['bash', '-c', f'export ROS_STATIC_PEERS=10.0.0.1; eval "$({sys.executable} -m '
+         f'lidartune_ros.rosenv 42)"; env -0'], capture_output=True, text=True, check=True,
+        env={'PATH': os.environ['PATH']})
+    env = dict(item.split('=', 1) for item in shell.stdout.split('\0') if '=' in item)
+    assert is_loopback_environment(env) and env['ROS_DOMAIN_ID'] == '42'
+    assert 'ROS_STATIC_PEERS' not in env

@@ -28,7 +28,7 @@ class FakeEvaluator:
             name='/fake', describe=lambda: {'x': ParamInfo('x', 'double', 1.0, low=0, high=4)})
         self.calls: list[tuple[float, str]] = []
 
-    def score(self, seq, values) -> SequenceScore:
+    def score(self, seq, values, progress=lambda done: None) -> SequenceScore:
         self.calls.append((values['x'], seq.name))
         value = (values['x'] - 2.0) ** 2 + seq.offset
         traj = Trajectory(np.arange(2), np.tile(np.eye(4), (2, 1, 1)))
@@ -40,7 +40,7 @@ def _tuner(tmp_path, n_runs: int = 6, **study_or_objective) -> tuple[Tuner, Fake
     study = {'name': 'fake', 'n_trials': 12, 'sampler': {'type': 'random', 'seed': 3}}
     objective = {'metric': 'rpe'}
     for key, value in study_or_objective.items():
-        (study if key in ('pruner', 'n_trials') else objective)[key] = value
+        (study if key in ('pruner', 'n_trials', 'sampler') else objective)[key] = value
     cfg = parse_config({'study': study, 'objective': objective, 'data': {'train': ['x']},
                         'parameters': {'x': {'type': 'float', 'low': 0.0, 'high': 4.0}}})
     runs = [SimpleNamespace(name=f'run{i}', offset=0.1 * i, gt=None, stamps_ns=np.arange(2) + i,
@@ -148,7 +148,7 @@ def test_a_failed_final_evaluation_is_reported_not_fatal(tmp_path):
 class NanEvaluator(FakeEvaluator):
     """Scores NaN away from the baseline: an objective that breaks down."""
 
-    def score(self, seq, values) -> SequenceScore:
+    def score(self, seq, values, progress=lambda done: None) -> SequenceScore:
         score = super().score(seq, values)
         if values['x'] == 1.0:
             return score
@@ -206,3 +206,42 @@ def test_new_study_and_force_resume(tmp_path):
                    resume='force')
     assert forced.study_name == 'fake' and len(forced.study.trials) == 2
     assert forced.study.user_attrs['definition']['objective']['aggregate'] == 'max'
+
+
+def test_interrupted_the_outputs_come_from_the_trials_without_replaying(tmp_path):
+    """After Ctrl-C: best_params.yaml, summary.md and the report for the trials so far."""
+    from lidartune_ros.report import INTERRUPTED, SUMMARY_ATTR
+    tuner, evaluator = _tuner(tmp_path, n_trials=6)
+    tuner.run(6)
+    calls = len(evaluator.calls)
+    text = tuner.finish(evaluate=False)
+    assert len(evaluator.calls) == calls  # nothing replayed
+    base, best = tuner.study.trials[0], tuner.study.best_trial
+    assert f'| run0 | train | {base.user_attrs["seq.run0"]:.4f} | ' \
+           f'{best.user_attrs["seq.run0"]:.4f} |' in text
+    assert INTERRUPTED in (tmp_path / 'summary.md').read_text()
+    assert tuner.study.user_attrs[SUMMARY_ATTR]['evaluated'] is False
+    assert (tmp_path / 'best_params.yaml').is_file()
+    assert INTERRUPTED in (tmp_path / 'report.html').read_text()
+
+
+def test_the_study_names_its_objective_and_says_where_it_is(tmp_path):
+    tuner, _ = _tuner(tmp_path)
+    assert tuner.study.metric_names == ['rpe [m]']
+    assert {k: tuner.study.user_attrs[k] for k in ('metric', 'unit', 'target_node')} == \
+        {'metric': 'rpe', 'unit': 'm', 'target_node': '/fake'}
+    ref = json.loads((tmp_path / 'study.json').read_text())
+    assert ref == {'study': 'fake', 'storage': f'sqlite:///{tmp_path / "s.db"}'}
+
+
+@pytest.mark.parametrize('sampler', ['tpe', 'random'])
+def test_one_seed_gives_the_same_parameters_twice(tmp_path, sampler):
+    """A single worker: the seed alone fixes the sequence of parameter sets."""
+    runs = []
+    for run in ('a', 'b'):
+        (tmp_path / run).mkdir()
+        tuner, _ = _tuner(tmp_path / run, n_trials=14,
+                          sampler={'type': sampler, 'seed': 7})
+        tuner.run(14)
+        runs.append([t.params['x'] for t in tuner.study.trials])
+    assert runs[0] == runs[1] and len(set(runs[0])) == 14

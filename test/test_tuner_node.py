@@ -69,7 +69,7 @@ def test_watch_and_stop_a_running_study(tmp_path, small_bag, ros_node):
     assert [m['number'] for m in trials] == [t.number for t in study.trials]
     assert best and 'kiss_icp_node' in best[-1]
     assert best[-1]['kiss_icp_node']['ros__parameters']['data.max_range'] == 100.0  # fixed too
-    assert any(line.startswith('trial 0 COMPLETE') for line in rosout), rosout[:5]
+    assert any(line.startswith('trial 0 (baseline) COMPLETE') for line in rosout), rosout[:5]
     assert '[INFO]' not in log  # once on the terminal: ours, not rclpy's copy
     assert (out / 'best_params.yaml').is_file() and (out / 'summary.md').is_file()
 
@@ -99,6 +99,7 @@ def test_workers_get_the_storage_url_through_the_environment_only(tmp_path):
 
     from lidartune_ros.config import parse_config
     from lidartune_ros.tuner_node import worker_argv
-    node = SimpleNamespace(setting=lambda name: {'config': 'c.yaml', 'force_resume': False}[name])
+    node = SimpleNamespace(setting=lambda name: {'config': 'c.yaml', 'force_resume': False,
+                                                  'network': ''}[name])
     argv = worker_argv(node, parse_config({'data': {'train': ['a']}}), tmp_path, 'study')
     assert '--storage' not in argv and not any('s3cret' in a for a in argv)

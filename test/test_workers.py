@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from lidartune_ros.rosenv import ros_environment
-from lidartune_ros.storage import driver_url, mask_url
+from lidartune_ros.storage_url import driver_url, mask_url
 
 from conftest import NODE_COMMAND, sigkill_leaves_nothing, wait_for
 
