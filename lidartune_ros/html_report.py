@@ -26,7 +26,7 @@ from scipy.stats import gaussian_kde  # noqa: E402
 from lidartune_ros.atomic import atomic_open, write_atomic  # noqa: E402
 from lidartune_ros.definition import ATTR as DEFINITION  # noqa: E402
 from lidartune_ros.errors import MetricError  # noqa: E402
-from lidartune_ros.metrics import kitti_rte  # noqa: E402
+from lidartune_ros.metrics import kitti_segments  # noqa: E402
 from lidartune_ros.report import (  # noqa: E402
     INTERRUPTED,
     SUMMARY_ATTR,
@@ -196,16 +196,18 @@ def _segment_errors(out: Path, rows: list, lengths: list[float], folder: Path) -
         tums = [p for p in (_tum_paths(out, r[0]) for r in rows if r[1] == split) if p]
         if not tums:
             continue
+        gts = [read_tum(p['gt']) for p in tums]
         for label, color in (('baseline', 'C0'), ('best', 'C3')):
-            pairs = [(read_tum(p['gt']), read_tum(p[label])) for p in tums]
-            points = []
-            for length in lengths:
-                try:
-                    points.append((length, kitti_rte(pairs, (length,)).value))
-                except MetricError:
-                    continue  # no segment this long
-            if points:
-                ax.plot(*zip(*points), 'o' + style, color=color, label=f'{label}, {split}')
+            try:
+                segments = kitti_segments(
+                    [(gt, read_tum(p[label])) for gt, p in zip(gts, tums)], lengths)[0]
+            except MetricError:
+                continue  # too few poses match
+            drawn_lengths = np.unique(segments.length)  # those with a segment this long
+            if len(drawn_lengths):
+                ax.plot(drawn_lengths, [100.0 * segments.t_err[segments.length == n].mean()
+                                        for n in drawn_lengths],
+                        'o' + style, color=color, label=f'{label}, {split}')
                 drawn = True
     if not drawn:
         plt.close(fig)

@@ -90,10 +90,11 @@ def kitti_segment_errors(gt: np.ndarray, est: np.ndarray,
     return SegmentErrors(np.concatenate(t_err), np.concatenate(r_err), np.concatenate(seg_len))
 
 
-def kitti_rte(pairs: Sequence[tuple[Trajectory, Trajectory]],
-              lengths: Iterable[float] = KITTI_LENGTHS,
-              max_diff_ns: int = 1_000_000) -> MetricResult:
-    """KITTI relative error pooled over all segments of all (gt, est) pairs."""
+def kitti_segments(pairs: Sequence[tuple[Trajectory, Trajectory]],
+                   lengths: Iterable[float] = KITTI_LENGTHS, max_diff_ns: int = 1_000_000,
+                   ) -> tuple[SegmentErrors, int, int, int]:
+    """Every KITTI segment of every (gt, est) pair, pooled; and the poses matched, missing
+    and unmatched."""
     lengths = tuple(lengths)
     parts, matched, missing, unmatched = [], 0, 0, 0
     for gt, est in pairs:
@@ -101,15 +102,24 @@ def kitti_rte(pairs: Sequence[tuple[Trajectory, Trajectory]],
         matched, missing = matched + len(assoc.ref_index), missing + assoc.n_missing
         unmatched += assoc.n_unmatched
         parts.append(kitti_segment_errors(gt_m.poses, est_m.poses, lengths))
-    t_err = np.concatenate([p.t_err for p in parts])
-    r_err = np.concatenate([p.r_err for p in parts])
-    if not len(t_err):
+    pooled = SegmentErrors(*(np.concatenate([getattr(p, f) for p in parts])
+                             for f in ('t_err', 'r_err', 'length')))
+    return pooled, matched, missing, unmatched
+
+
+def kitti_rte(pairs: Sequence[tuple[Trajectory, Trajectory]],
+              lengths: Iterable[float] = KITTI_LENGTHS,
+              max_diff_ns: int = 1_000_000) -> MetricResult:
+    """KITTI relative error pooled over all segments of all (gt, est) pairs."""
+    lengths = tuple(lengths)
+    segments, matched, missing, unmatched = kitti_segments(pairs, lengths, max_diff_ns)
+    if not len(segments.t_err):
         longest = max(path_distances(gt.poses)[-1] for gt, _ in pairs)
         raise MetricError(f'no KITTI segment fits: the path is {longest:.1f} m, shortest '
                           f'segment length is {min(lengths)} m (set objective.lengths)')
-    t_pct = float(np.mean(t_err) * 100.0)
-    r_deg = float(np.degrees(np.mean(r_err)) * 100.0)
-    return MetricResult('kitti', t_pct, '%', matched, missing, unmatched, len(t_err),
+    t_pct = float(np.mean(segments.t_err) * 100.0)
+    r_deg = float(np.degrees(np.mean(segments.r_err)) * 100.0)
+    return MetricResult('kitti', t_pct, '%', matched, missing, unmatched, len(segments.t_err),
                         {'t_err_pct': t_pct, 'r_err_deg_per_100m': r_deg})
 
 

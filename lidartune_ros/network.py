@@ -99,12 +99,14 @@ def lease_domain(avoid: Iterable[int], lock_dir: Path | None = None) -> DomainLe
 @dataclass
 class Network:
     """Where the target side of a study runs: ``env`` for the node we start and for the
-    tuner's own context that talks to it (``domain_id`` None: the tuner's context itself)."""
+    tuner's context that talks to it; ``lease``: the private domain (None: the user's)."""
 
-    mode: str
     env: dict[str, str]
-    domain_id: int | None = None
     lease: DomainLease | None = None
+
+    @property
+    def domain_id(self) -> int | None:
+        return None if self.lease is None else self.lease.domain_id
 
     def release(self) -> None:
         if self.lease is not None:
@@ -116,6 +118,6 @@ def target_network(mode: str, base: Mapping[str, str] | None = None) -> Network:
     (default: this process's environment, the user's)."""
     base = dict(os.environ if base is None else base)
     if mode == 'inherit':
-        return Network(mode, base)
+        return Network(base)
     lease = lease_domain({user_domain(base)})
-    return Network(mode, ros_environment(lease.domain_id, base), lease.domain_id, lease)
+    return Network(ros_environment(lease.domain_id, base), lease)

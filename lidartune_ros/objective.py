@@ -117,11 +117,8 @@ def target_mode(cfg: TargetConfig) -> TargetMode:
     return RespawnMode() if cfg.mode == 'respawn' else LiveMode(bool(cfg.command))
 
 
-class Replay(Protocol):
-    """How a sequence's scans go into the node."""
-
-    def __call__(self, player: PlayerPort, seq: Sequence, alive: Callable[[], bool],
-                 progress: Progress) -> ReplayResult: ...
+# How a sequence's scans go into the node: (player, sequence, alive, progress) -> result.
+Replay = Callable[[PlayerPort, Sequence, Callable[[], bool], Progress], ReplayResult]
 
 
 def replay_mode(cfg: ReplayConfig) -> Replay:

@@ -65,7 +65,12 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m lidartune_ros.rosenv [DOMAIN_ID]``: ``export`` lines of the loopback
     environment, for a shell to run everything on loopback (``eval "$(...)"``)."""
     args = sys.argv[1:] if argv is None else argv
-    env = ros_environment(int(args[0]) if args else None, base={})
+    try:
+        env = ros_environment(int(args[0]) if args else None, base={})
+    except ValueError:
+        print(f'rosenv: error: DOMAIN_ID must be a whole number in 0..{MAX_DOMAIN_ID}, got '
+              f'{args[0]!r}', file=sys.stderr)
+        return 2
     print('\n'.join(f'export {key}={shlex.quote(value)}' for key, value in env.items()))
     print('unset ROS_STATIC_PEERS')
     return 0

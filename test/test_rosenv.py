@@ -49,3 +49,11 @@ def test_a_shell_gets_the_loopback_environment_from_the_module():
     env = dict(item.split('=', 1) for item in shell.stdout.split('\0') if '=' in item)
     assert is_loopback_environment(env) and env['ROS_DOMAIN_ID'] == '42'
     assert 'ROS_STATIC_PEERS' not in env
+
+
+@pytest.mark.parametrize('domain', ['abc', '300'])
+def test_a_bad_domain_for_the_shell_is_one_line_and_exit_2(domain, capsys):
+    from lidartune_ros.rosenv import main
+    assert main([domain]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"rosenv: error: DOMAIN_ID must be a whole number in 0..101, got '{domain}'"]
