@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from lidartune_ros import __version__
-from lidartune_ros.config import NETWORK_MODES
+from lidartune_ros.config import AUGMENT_MODELS, NETWORK_MODES
 from lidartune_ros.errors import LidartuneError, one_line
 
 LOG = logging.getLogger('lidartune')
@@ -56,7 +56,8 @@ def _augment(args: argparse.Namespace) -> int:
                         trans_noise=args.trans_noise, rot_noise_deg=args.rot_noise_deg,
                         reverse_fraction=args.reverse_fraction, dropout=args.dropout,
                         erase_sectors=args.erase_sectors, keep_every_ring=args.keep_every_ring,
-                        max_range=args.max_range, imu_noise_scale=args.imu_noise_scale)
+                        max_range=args.max_range, imu_noise_scale=args.imu_noise_scale,
+                        model=args.model, smooth_period_s=args.smooth_period_s)
     seq = read_sequence(args.in_bag, args.cloud_topic, GroundTruthSource(topic=args.gt_topic),
                         carry='all')
     out_dir = Path(args.out_dir)
@@ -227,6 +228,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--max-range', type=float, default=0.0)
     p.add_argument('--imu-noise-scale', type=float, default=0.0,
                    help='IMU white noise added, x the consumer-MEMS densities (default 0)')
+    p.add_argument('--model', choices=AUGMENT_MODELS, default='paper',
+                   help='paper: a rigid jitter per frame; smooth: a smooth perturbation '
+                        'applied at each point\'s time; domain: another sensor per copy')
+    p.add_argument('--smooth-period-s', type=float, default=1.0,
+                   help='smooth: knot spacing of the perturbation [s] (default 1)')
     p.add_argument('--cloud-topic', default='/points')
     p.add_argument('--gt-topic', default='/ground_truth')
     p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')

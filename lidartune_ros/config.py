@@ -53,6 +53,9 @@ DELTA_UNITS = ('frames', 'm')
 NETWORK_MODES = ('auto', 'loopback', 'inherit')
 
 
+AUGMENT_MODELS = ('paper', 'smooth', 'domain')
+
+
 @dataclass(frozen=True)
 class AugmentConfig:
     """Augmentation knobs; defaults are the paper's, extras off."""
@@ -69,15 +72,21 @@ class AugmentConfig:
     keep_every_ring: int = 1         # beam decimation: keep ring % k == 0
     max_range: float = 0.0           # range cap in m, 0 = off
     imu_noise_scale: float = 0.0     # IMU white noise added, x the consumer MEMS densities
+    model: str = 'paper'             # paper | smooth | domain (data.augment.MODELS)
+    smooth_period_s: float = 1.0     # smooth: knot spacing of the perturbation trajectory
 
     def __post_init__(self) -> None:
+        if self.model not in AUGMENT_MODELS:
+            raise ConfigError(f'augmentation.model: must be one of {", ".join(AUGMENT_MODELS)}, '
+                              f'got {self.model!r}')
         checks = {'copies': self.copies >= 0, 'range_noise': self.range_noise >= 0,
                   'trans_noise': self.trans_noise >= 0, 'rot_noise_deg': self.rot_noise_deg >= 0,
                   'reverse_fraction': 0 <= self.reverse_fraction <= 1,
                   'dropout': 0 <= self.dropout < 1, 'erase_sectors': self.erase_sectors >= 0,
                   'erase_sector_deg': 0 < self.erase_sector_deg <= 360,
                   'keep_every_ring': self.keep_every_ring >= 1, 'max_range': self.max_range >= 0,
-                  'imu_noise_scale': self.imu_noise_scale >= 0}
+                  'imu_noise_scale': self.imu_noise_scale >= 0,
+                  'smooth_period_s': self.smooth_period_s > 0}
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
             raise ConfigError(f'augmentation.{bad[0]}: invalid value {getattr(self, bad[0])!r}')

@@ -8,6 +8,7 @@ import pytest
 from lidartune_ros.data import pointcloud
 from lidartune_ros.data.augment import (
     AugmentConfig,
+    SmoothPerturbation,
     add_range_noise,
     augmented_copies,
     augmented_copy,
@@ -129,6 +130,80 @@ def test_extras_dropout_sectors_rings_range(small_seq):
 def test_bad_knob_names_the_key():
     with pytest.raises(ConfigError, match='augmentation.reverse_fraction'):
         AugmentConfig(reverse_fraction=1.5)
+    with pytest.raises(ConfigError, match='augmentation.model: must be one of paper, smooth'):
+        AugmentConfig(model='jitter')
+    with pytest.raises(ConfigError, match='augmentation.smooth_period_s'):
+        AugmentConfig(model='smooth', smooth_period_s=0)
+
+
+SMOOTH = AugmentConfig(copies=2, range_noise=0.0, model='smooth')
+
+
+def test_smooth_moves_each_point_at_its_own_time_and_the_truth_at_the_stamp(small_seq):
+    copy = augmented_copy(small_seq, SMOOTH, 0)
+    delta = copy.clouds.transforms
+    assert isinstance(delta, SmoothPerturbation)
+    np.testing.assert_allclose(copy.gt.poses,
+                               small_seq.gt.poses @ np.linalg.inv(delta.at(small_seq.stamps_ns)))
+    for i in (0, len(small_seq) - 1):
+        cloud, stamp = small_seq.clouds[i], int(small_seq.stamps_ns[i])
+        times = pointcloud.absolute_times_ns(cloud, cloud['t'].astype(np.float64), stamp)
+        at = delta.at(times)  # one transform per point, unbinned
+        expected = np.einsum('nij,nj->ni', at[:, :3, :3], pointcloud.xyz(cloud)) + at[:, :3, 3]
+        np.testing.assert_allclose(pointcloud.xyz(copy.clouds[i]), expected, atol=1e-3)
+        # across the sweep the points are moved differently: not one rigid transform
+        first, last = np.argmin(times), np.argmax(times)
+        assert not np.allclose(at[first], at[last], atol=1e-6)
+
+
+def test_smooth_is_band_limited_with_the_papers_magnitudes():
+    """Knots a second apart: frame to frame it moves ~0.12x the per-frame jitter."""
+    stamps = np.arange(2000) * 100_000_000  # 200 s at 10 Hz
+    delta = SmoothPerturbation(np.random.default_rng(3), 0, int(stamps[-1]), 1.0, 0.05, 0.25)
+    smooth = delta.at(stamps)[:, :3, 3]
+    jitter = random_transforms(np.random.default_rng(3), len(stamps), 0.05, 0.25)[:, :3, 3]
+    size = np.median(np.linalg.norm(smooth, axis=1))
+    assert 0.5 * np.median(np.linalg.norm(jitter, axis=1)) < size < 1.5 * np.median(
+        np.linalg.norm(jitter, axis=1))
+    frame_to_frame = np.median(np.linalg.norm(np.diff(smooth, axis=0), axis=1))
+    assert frame_to_frame < 0.2 * np.median(np.linalg.norm(np.diff(jitter, axis=0), axis=1))
+
+
+def test_domain_copies_are_other_sensors_on_the_same_path(small_seq):
+    cfg = AugmentConfig(copies=4, model='domain', range_noise=0.0, reverse_fraction=0)
+    copies = augmented_copies(small_seq, cfg)
+    counts = [len(c.clouds[0]) for c in copies]
+    assert max(counts) < len(small_seq.clouds[0]) and len(set(counts)) == len(counts)
+    for copy in copies:
+        np.testing.assert_array_equal(copy.gt.poses, small_seq.gt.poses)  # no rigid move
+        recorded = set(map(tuple, pointcloud.xyz(small_seq.clouds[2])))
+        assert set(map(tuple, pointcloud.xyz(copy.clouds[2]))) <= recorded  # points removed
+
+
+def _kiss_rpe(seq, deskew: bool) -> float:
+    from kiss_icp.kiss_icp import KissICP
+
+    from lidartune_ros.data.trajectory import Trajectory
+    from lidartune_ros.metrics import evaluate
+    from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
+    values = {**{n: t.default for n, t in TUNABLES.items()}, 'data.deskew': deskew}
+    odometry = KissICP(kiss_config(values))
+    poses = []
+    for cloud in seq.clouds:
+        odometry.register_frame(pointcloud.xyz(cloud), cloud['t'].astype(np.float64))
+        poses.append(odometry.last_pose.copy())
+    return evaluate('rpe', seq.gt, Trajectory(seq.stamps_ns, np.array(poses))).value
+
+
+def test_kiss_icp_deskews_smooth_copies_where_paper_copies_break_it():
+    """With deskew, the paper's per-frame jumps break the constant-velocity model (measured
+    here: RPE +16..37 %), the smooth perturbation does not (+4..10 %)."""
+    from lidartune_ros.simulate import simulate
+    seq = simulate('vlp16', 'urban', 60, seed=8, name='rpe')
+    original = _kiss_rpe(seq, True)
+    paper, smooth = ([_kiss_rpe(augmented_copy(seq, AugmentConfig(model=m), i), True)
+                      for i in (0, 1)] for m in ('paper', 'smooth'))
+    assert np.median(smooth) < 1.15 * original < np.median(paper)
 
 
 def test_kiss_icp_tracks_an_augmented_copy_about_as_well_as_the_original():
@@ -138,24 +213,9 @@ def test_kiss_icp_tracks_an_augmented_copy_about_as_well_as_the_original():
     Deskew off: a per-frame rigid jump breaks the constant-velocity model KISS-ICP deskews
     with (measured: +25..35 % RPE with deskew, +4..8 % without, on this sequence).
     """
-    from kiss_icp.kiss_icp import KissICP
-
-    from lidartune_ros.data.trajectory import Trajectory
-    from lidartune_ros.metrics import evaluate
-    from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
     from lidartune_ros.simulate import simulate
-
-    def rpe(seq) -> float:
-        values = {**{n: t.default for n, t in TUNABLES.items()}, 'data.deskew': False}
-        odometry = KissICP(kiss_config(values))
-        poses = []
-        for cloud in seq.clouds:
-            odometry.register_frame(pointcloud.xyz(cloud), cloud['t'].astype(np.float64))
-            poses.append(odometry.last_pose.copy())
-        return evaluate('rpe', seq.gt, Trajectory(seq.stamps_ns, np.array(poses))).value
-
     seq = simulate('vlp16', 'urban', 60, seed=8, name='rpe')
-    original = rpe(seq)
+    original = _kiss_rpe(seq, False)
     cfg = AugmentConfig()
-    copies = [rpe(augmented_copy(seq, cfg, i)) for i in (0, 1)]
+    copies = [_kiss_rpe(augmented_copy(seq, cfg, i), False) for i in (0, 1)]
     assert original <= np.median(copies) < original + 0.2 * cfg.trans_noise

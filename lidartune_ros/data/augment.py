@@ -1,18 +1,30 @@
 """LiDAR data augmentation (Koide et al. 2021, plus safer large perturbations).
 
-Pure functions of an ``np.random.Generator``: range noise along each ray, a random rigid
-transform per frame (cloud' = T * cloud, GT' = GT * T^-1), reversed frame order, and the
-optional point dropout, azimuth sector erasing, beam decimation and range cap. A copy's scans
-are made when they are read (:class:`PerturbedClouds`).
+Pure functions of an ``np.random.Generator``: range noise along each ray, reversed frame
+order, the optional point dropout, azimuth sector erasing, beam decimation and range cap, and
+one of three models (``augmentation.model``):
+
+- ``paper``: a random rigid transform per frame (cloud' = T * cloud, GT' = GT * T^-1).
+- ``smooth``: a band-limited random SE(3) trajectory delta(t) (knots every
+  ``smooth_period_s`` with the paper's magnitudes, a cubic spline between), applied to each
+  point at its own time and inverted at the scan's stamp in the ground truth: the perturbed
+  sensor path is smooth, so a deskew's constant-velocity model still holds.
+- ``domain``: no rigid perturbation; each copy is another sensor domain, drawn once per copy:
+  beam decimation (every 2nd ring), point dropout up to 50 %, a range cap at 30-100 % of the
+  sequence's reach and up to two occluded sectors.
+
+A copy's scans are made when they are read (:class:`PerturbedClouds`).
 
 An IMU stream rides along: the rigid perturbation acts on the clouds only (a jitter of the
 LiDAR-IMU extrinsic, frame by frame), ``imu_noise_scale`` adds IMU white noise, and a
 reversed copy plays the IMU backwards with its scans.
 """
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 from lidartune_ros.config import AugmentConfig
@@ -83,14 +95,63 @@ def keep_mask(points: np.ndarray, xyz: np.ndarray, cfg: AugmentConfig,
     return keep
 
 
-def perturb_scan(cloud: np.ndarray, transform: np.ndarray, cfg: AugmentConfig,
-                 rng: np.random.Generator) -> np.ndarray:
-    """One scan: point removal, range noise, then the frame's rigid transform."""
+BIN_NS = 2_000_000  # smooth: points within 2 ms share one transform (< 1 mm apart)
+
+
+class SmoothPerturbation:
+    """delta(t): a cubic spline through random rigid transforms every ``period_s`` (the
+    paper's magnitudes at the knots), over ``[first_ns, last_ns]`` and a margin."""
+
+    def __init__(self, rng: np.random.Generator, first_ns: int, last_ns: int,
+                 period_s: float, trans_sigma: float, rot_sigma_deg: float) -> None:
+        period_ns = period_s * 1e9
+        knots = first_ns + period_ns * np.arange(-2, (last_ns - first_ns) / period_ns + 3)
+        transforms = random_transforms(rng, len(knots), trans_sigma, rot_sigma_deg)
+        rotvecs = Rotation.from_matrix(transforms[:, :3, :3]).as_rotvec()
+        self.first_ns = first_ns
+        self.spline = CubicSpline((knots - first_ns) * 1e-9,
+                                  np.hstack([rotvecs, transforms[:, :3, 3]]), axis=0)
+
+    def at(self, stamps_ns: np.ndarray) -> np.ndarray:
+        """(n, 4, 4) delta at ``stamps_ns``."""
+        values = self.spline((np.asarray(stamps_ns, np.int64) - self.first_ns) * 1e-9)
+        out = np.tile(np.eye(4), (len(values), 1, 1))
+        out[:, :3, :3] = Rotation.from_rotvec(values[:, :3]).as_matrix()
+        out[:, :3, 3] = values[:, 3:]
+        return out
+
+
+def move_at_times(xyz: np.ndarray, times_ns: np.ndarray,
+                  transforms_at: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """Each point (columns of ``xyz``) moved by the transform at its time, binned by
+    ``BIN_NS``."""
+    bins, inverse = np.unique(times_ns // BIN_NS, return_inverse=True)
+    order = np.argsort(inverse, kind='stable')
+    out = np.empty_like(xyz)
+    start = 0
+    for transform, count in zip(transforms_at(bins * BIN_NS + BIN_NS // 2),
+                                np.bincount(inverse, minlength=len(bins))):
+        chunk = order[start:start + count]
+        out[:, chunk] = transform_points(xyz[:, chunk], transform)
+        start += count
+    return out
+
+
+def perturb_scan(cloud: np.ndarray, transform: np.ndarray | Callable[[np.ndarray], np.ndarray],
+                 cfg: AugmentConfig, rng: np.random.Generator, stamp_ns: int = 0) -> np.ndarray:
+    """One scan: point removal, range noise, then the frame's rigid transform, or (a
+    function of time) each point's at its own time (none usable: the scan's stamp)."""
     xyz = columns(cloud)
     keep = keep_mask(cloud, xyz, cfg, rng)
     if not keep.all():
         cloud, xyz = cloud[keep], xyz[:, keep]
-    moved = transform_points(add_range_noise(xyz, rng, cfg.range_noise), transform)
+    xyz = add_range_noise(xyz, rng, cfg.range_noise)
+    if callable(transform):
+        times = pointcloud.absolute_times_ns(cloud, pointcloud.point_times(cloud)[0], stamp_ns)
+        moved = move_at_times(xyz, times if len(times) else np.full(len(cloud), stamp_ns),
+                              transform)
+    else:
+        moved = transform_points(xyz, transform)
     return pointcloud.with_xyz(cloud, moved.T)
 
 
@@ -107,15 +168,20 @@ def mirror_time(cloud: np.ndarray) -> np.ndarray:
 
 class PerturbedClouds(LazyClouds):
     """An augmented copy's scans: scan ``i`` of copy ``key`` is the same in every trial and
-    every worker (its generator is seeded by the key and ``i``)."""
+    every worker (its generator is seeded by the key and ``i``). ``transforms``: one per
+    scan, or a :class:`SmoothPerturbation` evaluated at each point's time."""
 
     def __init__(self, base: Clouds, cfg: AugmentConfig, key: list[int],
-                 transforms: np.ndarray) -> None:
+                 transforms: np.ndarray | SmoothPerturbation,
+                 stamps_ns: np.ndarray | None = None) -> None:
         super().__init__(base)
-        self.cfg, self.key, self.transforms = cfg, key, transforms
+        self.cfg, self.key, self.transforms, self.stamps_ns = cfg, key, transforms, stamps_ns
 
     def make(self, index: int) -> np.ndarray:
         rng = np.random.default_rng([*self.key, index])
+        if isinstance(self.transforms, SmoothPerturbation):
+            return perturb_scan(self.base[index], self.transforms.at, self.cfg, rng,
+                                int(self.stamps_ns[index]))
         return perturb_scan(self.base[index], self.transforms[index], self.cfg, rng)
 
     @property
@@ -135,19 +201,45 @@ class ReversedClouds(LazyClouds):
         return sweep_spans_ns(self.base)[::-1]
 
 
+def domain_config(seq: Sequence, cfg: AugmentConfig, rng: np.random.Generator
+                  ) -> AugmentConfig:
+    """The ``domain`` model's sensor for one copy: fewer beams, sparser returns, a shorter
+    reach, occluded sectors (the config's own removals are the least it takes)."""
+    reach = 0.0
+    if len(seq):
+        first = columns(seq.clouds[0])
+        reach = float(np.percentile(np.sqrt((first * first).sum(axis=0)), 99))
+    return replace(cfg, trans_noise=0.0, rot_noise_deg=0.0,
+                   keep_every_ring=max(cfg.keep_every_ring, int(rng.integers(1, 3))),
+                   dropout=max(cfg.dropout, float(rng.uniform(0.0, 0.5))),
+                   max_range=float(rng.uniform(0.3, 1.0)) * reach,
+                   erase_sectors=max(cfg.erase_sectors, int(rng.integers(0, 3))),
+                   erase_sector_deg=float(rng.uniform(30.0, 60.0)))
+
+
 def perturb(seq: Sequence, cfg: AugmentConfig, key: list[int]) -> Sequence:
-    """Range noise, per-frame rigid transform (GT' = GT * T^-1) and point removal; IMU
-    white noise when ``imu_noise_scale`` asks for it."""
+    """Range noise, point removal and the model's rigid perturbation (GT' = GT * T^-1 at
+    each scan's stamp); IMU white noise when ``imu_noise_scale`` asks for it."""
     rng = np.random.default_rng(key)
-    transforms = random_transforms(rng, len(seq), cfg.trans_noise, cfg.rot_noise_deg)
+    stamps = seq.stamps_ns
+    if cfg.model == 'smooth' and len(seq):
+        transforms = SmoothPerturbation(rng, int(stamps[0]) - int(np.max(
+            sweep_spans_ns(seq.clouds), initial=0)), int(stamps[-1]), cfg.smooth_period_s,
+            cfg.trans_noise, cfg.rot_noise_deg)
+        at_stamps = None if seq.gt is None else transforms.at(seq.gt.stamps_ns)
+    else:
+        if cfg.model == 'domain':
+            cfg = domain_config(seq, cfg, rng)
+        transforms = at_stamps = random_transforms(rng, len(seq), cfg.trans_noise,
+                                                   cfg.rot_noise_deg)
     gt = None if seq.gt is None else Trajectory(seq.gt.stamps_ns,
-                                                seq.gt.poses @ np.linalg.inv(transforms))
+                                                seq.gt.poses @ np.linalg.inv(at_stamps))
     imu = seq.imu
     if imu is not None and cfg.imu_noise_scale > 0:
         gyro, accel = IMU_MODELS['consumer-mems'].white_sigmas(imu.rate_hz)
         imu = imu.with_noise(rng, cfg.imu_noise_scale * gyro, cfg.imu_noise_scale * accel)
-    return replace(seq, clouds=PerturbedClouds(seq.clouds, cfg, key, transforms), gt=gt,
-                   imu=imu)
+    return replace(seq, clouds=PerturbedClouds(seq.clouds, cfg, key, transforms, stamps),
+                   gt=gt, imu=imu)
 
 
 def reverse(seq: Sequence) -> Sequence:
