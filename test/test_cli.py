@@ -72,6 +72,18 @@ def test_augment_writes_named_copies_and_carries_topics(tmp_path, small_bag):
                                                                     'small_aug1_rev']
 
 
+def test_augment_model_domain_writes_sparser_copies(tmp_path, small_bag, small_seq):
+    from lidartune_ros.data.bag import read_sequence
+    result = cli('augment', str(small_bag), str(tmp_path / 'aug'), '--copies', '1',
+                 '--model', 'domain', '--seed', '3')
+    assert result.returncode == 0, result.stderr
+    copy = read_sequence(tmp_path / 'aug' / 'small_aug0')
+    assert len(copy) == len(small_seq)
+    assert len(copy.clouds[0]) < len(small_seq.clouds[0])
+    _one_error_line(cli('augment', str(small_bag), str(tmp_path / 'x'), '--model', 'smooth',
+                        '--smooth-period-s', '0'), 'augmentation.smooth_period_s')
+
+
 @pytest.mark.parametrize('case', ['missing_bag', 'no_topic', 'wrong_type', 'corrupt',
                                   'short_path', 'empty_gt'])
 def test_bad_input_one_line_exit_2(tmp_path, small_bag, small_seq, case):
