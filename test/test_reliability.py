@@ -73,7 +73,9 @@ def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag, sig
     try:
         _wait_mid_trial(out, 2)
         tuner.send_signal(sig)
-        log, _ = tuner.communicate(timeout=60)
+        # it writes the outputs (the HTML report too) before it exits: > 60 s seen in CI
+        # with both cores busy
+        log, _ = tuner.communicate(timeout=180)
     finally:
         tuner.kill()
     assert tuner.returncode == 130, log[-2000:]
