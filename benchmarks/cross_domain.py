@@ -21,13 +21,13 @@ import hashlib
 import json
 import logging
 import multiprocessing
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import optuna
 from inprocess import InProcessKiss
+from reproduction import KITTI, TEST, TRAIN, change, lidartune
 
 from lidartune_ros.config import AugmentConfig, parse_config
 from lidartune_ros.data.augment import augmented_copies
@@ -39,9 +39,6 @@ from lidartune_ros.tuning.dataset import Data
 from lidartune_ros.tuning.evaluator import Evaluator
 from lidartune_ros.tuning.study import Tuner
 
-KITTI = Path(__file__).resolve().parents[2] / 'shared' / 'data' / 'kitti_trajectories'
-TRAIN = [f'{i:02d}' for i in range(6)]
-TEST = [f'{i:02d}' for i in range(6, 11)]
 TRAIN_DOMAIN = ('vlp16', 'urban')
 DOMAINS = {'trajectories 06-10': ('vlp16', 'urban'), 'forest': ('vlp16', 'forest'),
            'highway': ('vlp16', 'highway'), 'corridor': ('vlp16', 'corridor'),
@@ -64,11 +61,9 @@ def make_bag(out: Path, sensor: str, scene: str, trajectory: str, start: int,
              scans: int) -> Path:
     bag = bag_path(out, sensor, scene, trajectory)
     if not bag.exists():  # lidartune simulate writes into a temporary sibling first
-        subprocess.run([str(Path(sys.executable).parent / 'lidartune'), 'simulate', str(bag),
-                        '--sensor', sensor, '--scene', scene, '--frames', str(scans),
-                        '--trajectory', str(KITTI / f'{trajectory}.txt'), '--start',
-                        str(start), '--seed', str(int(trajectory))], check=True,
-                       stdout=subprocess.DEVNULL)
+        lidartune('simulate', str(bag), '--sensor', sensor, '--scene', scene, '--frames',
+                  str(scans), '--trajectory', str(KITTI / f'{trajectory}.txt'), '--start',
+                  str(start), '--seed', str(int(trajectory)))
     return bag
 
 
@@ -138,10 +133,6 @@ def score(out: Path, params: dict, where: tuple[str, str], trajectories: list[st
     cached.parent.mkdir(parents=True, exist_ok=True)
     cached.write_text(json.dumps(values))
     return values
-
-
-def change(base: float, value: float) -> float:
-    return 100.0 * (value - base) / base
 
 
 def evaluate(out: Path, params: dict, lengths: list[float]) -> dict[str, float]:

@@ -72,7 +72,7 @@ class AugmentConfig:
     keep_every_ring: int = 1         # beam decimation: keep ring % k == 0
     max_range: float = 0.0           # range cap in m, 0 = off
     imu_noise_scale: float = 0.0     # IMU white noise added, x the consumer MEMS densities
-    model: str = 'paper'             # paper | smooth | domain (data.augment.MODELS)
+    model: str = 'paper'             # paper | smooth | domain (see data.augment)
     smooth_period_s: float = 1.0     # smooth: knot spacing of the perturbation trajectory
 
     def __post_init__(self) -> None:
