@@ -17,11 +17,17 @@ node's conversion of a cloud as it came beside one in another layout (copied).
   the same code, issue 25) fall on both alike; an upper bound of the node's overhead.
 - P1: one tuner trial on the sequence (``Evaluator.score``: set parameters, reset, lockstep
   replay, score) vs KissICP.register_frame in-process on the same frames.
+
+Each round starts a fresh node and runs the in-process side in a fresh process of its own: the
+same work in fresh processes takes 47-58 ms a scan here (issue 24), so a ratio of one pair of
+processes carries that spread, and the median over rounds of fresh pairs averages it out.
 """
 
 import argparse
+import multiprocessing
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -118,6 +124,21 @@ def in_process(seq, name: str) -> list[float]:
     return [direct.step(k) for k in range(len(seq.stamps_ns))]
 
 
+def in_fresh_process(frames: int, imu_rate: float, name: str) -> list[float]:
+    """``in_process`` on the same seeded scans, in a fresh (spawned) process."""
+    context = multiprocessing.get_context('spawn')
+    with ProcessPoolExecutor(1, mp_context=context) as pool:
+        return pool.submit(simulate_and_time, frames, imu_rate, name).result()
+
+
+def simulate_and_time(frames: int, imu_rate: float, name: str) -> list[float]:
+    return in_process(scans(frames, imu_rate), name)
+
+
+def scans(frames: int, imu_rate: float):
+    return simulate('hdl64', 'urban', frames, seed=1, imu_rate=imu_rate)
+
+
 def interleaved(seq, name: str, player, target) -> np.ndarray:
     """Per scan, the node's round trip (window 1) ÷ the pipeline in-process on the same scan
     right after it (run from the replay's progress callback, while the node waits), so both
@@ -147,7 +168,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.node == 'rko_lio_node' and not args.imu_rate:
         parser.error('rko_lio_node needs an IMU: --imu-rate 200')
-    seq = simulate('hdl64', 'urban', args.frames, seed=1, imu_rate=args.imu_rate)
+    seq = scans(args.frames, args.imu_rate)
     command, odom_topic, voxel, threads = NODES[args.node]
     command = ['lidartune', command, '--ros-args', '-r', 'pointcloud_topic:=/points',
                '-r', 'imu_topic:=/imu', '-p', f'{threads}:=1', '-p', 'pipeline:=kiss']
@@ -176,8 +197,11 @@ def main() -> None:
         evaluator.replay(seq)  # the player builds the messages once, as before trial 0
     per_scan, trial, carrying, scanwise = {1: [], 2: []}, {1: [], 2: []}, [], []
     try:
-        for _ in range(args.rounds):  # alternate, so both see the same machine load
-            direct = in_process(seq, args.node)
+        for k in range(args.rounds):  # alternate, so both see the same machine load
+            if k:  # a fresh node, warmed up as before trial 0
+                target.start()
+                evaluators[2].replay(seq)
+            direct = in_fresh_process(args.frames, args.imu_rate, args.node)
             for window, evaluator in evaluators.items():
                 target.reset()
                 played = player.play(seq, alive=target.alive, window=window)
