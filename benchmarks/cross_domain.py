@@ -5,14 +5,15 @@ Train: a VLP-16 through the urban scene along the real KITTI trajectories 00-05 
 the test trajectories 06-10: the same sensor and scene (the trajectory shift alone), the
 forest, highway and corridor scenes (VLP-16), and the HDL-64 and OS1-128 (urban). Per seed,
 one study per configuration: tuned without augmentation (``none``), and tuned with the
-``paper``, ``smooth`` and ``domain`` models (``--copies`` copies of each training sequence,
-half reversed). The tuner's own study loop (TPE, trial 0 = the defaults) over an in-process
-KISS-ICP (``inprocess.py``); the chosen set is the study's best (training objective, copies
-included), then scored on the raw training sequences and on every test domain.
+``paper``, ``smooth``, ``domain`` and ``degenerate`` models (``--copies`` copies of each
+training sequence, half reversed). The tuner's own study loop (TPE, trial 0 = the defaults)
+over an in-process KISS-ICP (``inprocess.py``); the chosen set is the study's best (training
+objective, copies included), then scored on the raw training sequences and on every test
+domain.
 
     python benchmarks/cross_domain.py --out DIR [--seeds 0 1 2]
-        [--models none paper smooth domain] [--trials 20] [--scans 40] [--copies 2] [--jobs 2]
-        [--aggregate mean|max|gmean]
+        [--models none paper smooth domain degenerate] [--trials 20] [--scans 40]
+        [--copies 2] [--jobs 2] [--aggregate mean|max|gmean]
 
 ``--aggregate``: the studies' ``objective.aggregate`` over the training runs (copies
 included); ``max`` scores a set by its worst run, labelled ``MODEL, max``.
@@ -54,7 +55,7 @@ SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.3, 'high': 3.0, 'log':
          'data.max_range': {'type': 'float', 'low': 20.0, 'high': 100.0},
          'data.deskew': {'type': 'bool'}}
 FIXED = {'registration.max_num_threads': 1}
-MODELS = ('none', 'paper', 'smooth', 'domain')
+MODELS = ('none', 'paper', 'smooth', 'domain', 'degenerate')
 
 
 def bag_path(out: Path, sensor: str, scene: str, trajectory: str) -> Path:

@@ -56,7 +56,8 @@ def _augment(args: argparse.Namespace) -> int:
                         trans_noise=args.trans_noise, rot_noise_deg=args.rot_noise_deg,
                         reverse_fraction=args.reverse_fraction, dropout=args.dropout,
                         erase_sectors=args.erase_sectors, keep_every_ring=args.keep_every_ring,
-                        max_range=args.max_range, imu_noise_scale=args.imu_noise_scale,
+                        max_range=args.max_range, crop_along_m=args.crop_along_m,
+                        crop_lateral_m=args.crop_lateral_m, imu_noise_scale=args.imu_noise_scale,
                         model=args.model, smooth_period_s=args.smooth_period_s)
     seq = read_sequence(args.in_bag, args.cloud_topic, GroundTruthSource(topic=args.gt_topic),
                         carry='all')
@@ -226,11 +227,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--erase-sectors', type=int, default=0)
     p.add_argument('--keep-every-ring', type=int, default=1)
     p.add_argument('--max-range', type=float, default=0.0)
+    p.add_argument('--crop-along-m', type=float, default=0.0,
+                   help='keep points with |x| <= this in the LiDAR frame (default 0: off)')
+    p.add_argument('--crop-lateral-m', type=float, default=0.0,
+                   help='keep points with |y| <= this in the LiDAR frame (default 0: off)')
     p.add_argument('--imu-noise-scale', type=float, default=0.0,
                    help='IMU white noise added, x the consumer-MEMS densities (default 0)')
     p.add_argument('--model', choices=AUGMENT_MODELS, default='paper',
                    help='paper: a rigid jitter per frame; smooth: a smooth perturbation '
-                        'applied at each point\'s time; domain: another sensor per copy')
+                        'applied at each point\'s time; domain: another sensor per copy; '
+                        'degenerate: a corridor or an open road cropped out of the scene')
     p.add_argument('--smooth-period-s', type=float, default=1.0,
                    help='smooth: knot spacing of the perturbation [s] (default 1)')
     p.add_argument('--cloud-topic', default='/points')

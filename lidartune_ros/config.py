@@ -55,7 +55,7 @@ DELTA_UNITS = ('frames', 'm')
 NETWORK_MODES = ('auto', 'loopback', 'inherit')
 
 
-AUGMENT_MODELS = ('paper', 'smooth', 'domain')
+AUGMENT_MODELS = ('paper', 'smooth', 'domain', 'degenerate')
 
 
 @dataclass(frozen=True)
@@ -73,8 +73,10 @@ class AugmentConfig:
     erase_sector_deg: float = 30.0
     keep_every_ring: int = 1         # beam decimation: keep ring % k == 0
     max_range: float = 0.0           # range cap in m, 0 = off
+    crop_along_m: float = 0.0        # keep |x| <= this in the LiDAR frame (x forward), 0 = off
+    crop_lateral_m: float = 0.0      # keep |y| <= this in the LiDAR frame, 0 = off
     imu_noise_scale: float = 0.0     # IMU white noise added, x the consumer MEMS densities
-    model: str = 'paper'             # paper | smooth | domain (see data.augment)
+    model: str = 'paper'             # paper | smooth | domain | degenerate (data.augment)
     smooth_period_s: float = 1.0     # smooth: knot spacing of the perturbation trajectory
 
     def __post_init__(self) -> None:
@@ -87,6 +89,8 @@ class AugmentConfig:
                   'dropout': 0 <= self.dropout < 1, 'erase_sectors': self.erase_sectors >= 0,
                   'erase_sector_deg': 0 < self.erase_sector_deg <= 360,
                   'keep_every_ring': self.keep_every_ring >= 1, 'max_range': self.max_range >= 0,
+                  'crop_along_m': self.crop_along_m >= 0,
+                  'crop_lateral_m': self.crop_lateral_m >= 0,
                   'imu_noise_scale': self.imu_noise_scale >= 0,
                   'smooth_period_s': self.smooth_period_s > 0}
         bad = [k for k, ok in checks.items() if not ok]

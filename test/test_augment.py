@@ -134,6 +134,8 @@ def test_bad_knob_names_the_key():
         AugmentConfig(model='jitter')
     with pytest.raises(ConfigError, match='augmentation.smooth_period_s'):
         AugmentConfig(model='smooth', smooth_period_s=0)
+    with pytest.raises(ConfigError, match='augmentation.crop_lateral_m'):
+        AugmentConfig(model='degenerate', crop_lateral_m=-1.0)
 
 
 SMOOTH = AugmentConfig(copies=2, range_noise=0.0, model='smooth')
@@ -178,6 +180,25 @@ def test_domain_copies_are_other_sensors_on_the_same_path(small_seq):
         np.testing.assert_array_equal(copy.gt.poses, small_seq.gt.poses)  # no rigid move
         recorded = set(map(tuple, pointcloud.xyz(small_seq.clouds[2])))
         assert set(map(tuple, pointcloud.xyz(copy.clouds[2]))) <= recorded  # points removed
+
+
+def test_degenerate_copies_crop_a_corridor_and_an_open_road(small_seq):
+    """Even copies keep |x| <= 12-20 m (a corridor), odd ones |y| <= 6-10 m (an open road):
+    exactly the recorded points inside the crop, the ground truth unmoved."""
+    cfg = AugmentConfig(copies=4, model='degenerate', range_noise=0.0, reverse_fraction=0)
+    recorded = pointcloud.xyz(small_seq.clouds[2])
+    crops = []
+    for i, copy in enumerate(augmented_copies(small_seq, cfg)):
+        np.testing.assert_array_equal(copy.gt.poses, small_seq.gt.poses)  # no rigid move
+        kept = pointcloud.xyz(copy.clouds[2])
+        axis, (low, high) = (0, (12.0, 20.0)) if i % 2 == 0 else (1, (6.0, 10.0))
+        crop = np.abs(kept[:, axis]).max()
+        inside = recorded[np.abs(recorded[:, axis]) <= crop]
+        assert np.abs(recorded[:, axis]).max() > high  # there is something to cut
+        assert low - 0.5 < crop <= high
+        assert sorted(map(tuple, kept)) == sorted(map(tuple, inside))
+        crops.append(crop)
+    assert len(set(crops)) == len(crops)  # drawn per copy
 
 
 def _kiss_rpe(seq, deskew: bool) -> float:

@@ -3,6 +3,7 @@
 import json
 import shutil
 
+import numpy as np
 import pytest
 
 from lidartune_ros.data.trajectory import Trajectory, write_tum
@@ -82,6 +83,19 @@ def test_augment_model_domain_writes_sparser_copies(tmp_path, small_bag, small_s
     assert len(copy.clouds[0]) < len(small_seq.clouds[0])
     _one_error_line(cli('augment', str(small_bag), str(tmp_path / 'x'), '--model', 'smooth',
                         '--smooth-period-s', '0'), 'augmentation.smooth_period_s')
+
+
+def test_augment_crops_the_scene(tmp_path, small_bag, small_seq):
+    """``--crop-lateral-m`` by itself, and the degenerate model's open road (copy 1)."""
+    from lidartune_ros.data.bag import read_sequence
+    for args, name in ((['--copies', '1', '--crop-lateral-m', '4'], 'small_aug0'),
+                       (['--copies', '2', '--model', 'degenerate'], 'small_aug1_rev')):
+        result = cli('augment', str(small_bag), str(tmp_path / name), '--trans-noise', '0',
+                     '--rot-noise-deg', '0', *args)
+        assert result.returncode == 0, result.stderr
+        lateral = np.abs(read_sequence(tmp_path / name / name).clouds[0]['y'])
+        assert np.abs(small_seq.clouds[0]['y']).max() > 10.5
+        assert lateral.max() <= (4.1 if name == 'small_aug0' else 10.1)
 
 
 @pytest.mark.parametrize('case', ['missing_bag', 'no_topic', 'wrong_type', 'corrupt',

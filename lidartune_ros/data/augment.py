@@ -1,8 +1,8 @@
 """LiDAR data augmentation (Koide et al. 2021, plus safer large perturbations).
 
 Pure functions of an ``np.random.Generator``: range noise along each ray, reversed frame
-order, the optional point dropout, azimuth sector erasing, beam decimation and range cap, and
-one of three models (``augmentation.model``):
+order, the optional point dropout, azimuth sector erasing, beam decimation, range cap and
+crop box, and one of four models (``augmentation.model``):
 
 - ``paper``: a random rigid transform per frame (cloud' = T * cloud, GT' = GT * T^-1).
 - ``smooth``: a band-limited random SE(3) trajectory delta(t) (knots every
@@ -12,6 +12,10 @@ one of three models (``augmentation.model``):
 - ``domain``: no rigid perturbation; each copy is another sensor domain, drawn once per copy:
   beam decimation (every 2nd ring), point dropout up to 50 %, a range cap at 30-100 % of the
   sequence's reach and up to two occluded sectors.
+- ``degenerate``: no rigid perturbation; each copy is a geometrically degenerate version of
+  the scene, by a crop box in the LiDAR frame drawn once per copy: even copies keep only
+  |x| <= 12-20 m (structure beside the path, little ahead: a corridor), odd copies only
+  |y| <= 6-10 m (the road without what lines it: an open road).
 
 A copy's scans are made when they are read (:class:`PerturbedClouds`).
 
@@ -79,8 +83,8 @@ def columns(points: np.ndarray) -> np.ndarray:
 
 def keep_mask(points: np.ndarray, xyz: np.ndarray, cfg: AugmentConfig,
               rng: np.random.Generator) -> np.ndarray:
-    """Points (``xyz`` 3 x N) that survive dropout, sector erasing, beam decimation and the
-    range cap."""
+    """Points (``xyz`` 3 x N) that survive dropout, sector erasing, beam decimation, the
+    range cap and the crop box."""
     keep = np.ones(len(points), bool)
     if cfg.dropout:
         keep &= rng.random(len(points)) >= cfg.dropout
@@ -92,6 +96,10 @@ def keep_mask(points: np.ndarray, xyz: np.ndarray, cfg: AugmentConfig,
         keep &= points['ring'] % cfg.keep_every_ring == 0
     if cfg.max_range:
         keep &= np.sqrt((xyz * xyz).sum(axis=0)) <= cfg.max_range
+    if cfg.crop_along_m:
+        keep &= np.abs(xyz[0]) <= cfg.crop_along_m
+    if cfg.crop_lateral_m:
+        keep &= np.abs(xyz[1]) <= cfg.crop_lateral_m
     return keep
 
 
@@ -217,9 +225,20 @@ def domain_config(seq: Sequence, cfg: AugmentConfig, rng: np.random.Generator
                    erase_sector_deg=float(rng.uniform(30.0, 60.0)))
 
 
-def perturb(seq: Sequence, cfg: AugmentConfig, key: list[int]) -> Sequence:
-    """Range noise, point removal and the model's rigid perturbation (GT' = GT * T^-1 at
-    each scan's stamp); IMU white noise when ``imu_noise_scale`` asks for it."""
+def degenerate_config(cfg: AugmentConfig, rng: np.random.Generator, copy: int
+                      ) -> AugmentConfig:
+    """The ``degenerate`` model's crop for copy ``copy``: ahead and behind cut (even), or
+    the sides (odd); the config's own crops are the least it takes."""
+    crop = ({'crop_along_m': float(rng.uniform(12.0, 20.0))} if copy % 2 == 0
+            else {'crop_lateral_m': float(rng.uniform(6.0, 10.0))})
+    crop = {k: min(v, getattr(cfg, k) or v) for k, v in crop.items()}
+    return replace(cfg, trans_noise=0.0, rot_noise_deg=0.0, **crop)
+
+
+def perturb(seq: Sequence, cfg: AugmentConfig, copy: int) -> Sequence:
+    """Copy ``copy``: range noise, point removal and the model's rigid perturbation
+    (GT' = GT * T^-1 at each scan's stamp); IMU white noise when ``imu_noise_scale`` asks."""
+    key = [cfg.seed, copy, *seq.name.encode()]
     rng = np.random.default_rng(key)
     stamps = seq.stamps_ns
     if cfg.model == 'smooth' and len(seq):
@@ -230,6 +249,8 @@ def perturb(seq: Sequence, cfg: AugmentConfig, key: list[int]) -> Sequence:
     else:
         if cfg.model == 'domain':
             cfg = domain_config(seq, cfg, rng)
+        elif cfg.model == 'degenerate':
+            cfg = degenerate_config(cfg, rng, copy)
         transforms = at_stamps = random_transforms(rng, len(seq), cfg.trans_noise,
                                                    cfg.rot_noise_deg)
     gt = None if seq.gt is None else Trajectory(seq.gt.stamps_ns,
@@ -266,7 +287,7 @@ def augmented_copy(seq: Sequence, cfg: AugmentConfig, copy: int) -> Sequence:
     """Copy ``copy`` of ``seq``: deterministic per (sequence name, copy, seed, scan)."""
     if not 0 <= copy < cfg.copies:
         raise ConfigError(f'augmentation copy {copy} is outside 0..{cfg.copies - 1}')
-    out = perturb(seq, cfg, [cfg.seed, copy, *seq.name.encode()])
+    out = perturb(seq, cfg, copy)
     suffix = f'aug{copy}' + ('_rev' if cfg.is_reversed(copy) else '')
     if cfg.is_reversed(copy):
         out = reverse(out)
