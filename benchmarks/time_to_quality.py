@@ -56,7 +56,10 @@ SETUPS = {  # name: (study.pruner, in-run reports)
     'median (per run)': ('median', False), 'hyperband, in-run': ('hyperband', True),
     'median, in-run, warm-up 30': ({'type': 'median', 'warmup_steps': 30}, True),
     'patience 1.5, in-run, warm-up 30': ({'type': 'patience', 'factor': 1.5,
-                                          'warmup_steps': 30}, True)}
+                                          'warmup_steps': 30}, True),
+    'successive halving, in-run, warm-up 30': ({'type': 'successive_halving',
+                                                'warmup_steps': 30}, True),
+    'hyperband, in-run, warm-up 30': ({'type': 'hyperband', 'warmup_steps': 30}, True)}
 DEFAULT = list(SETUPS)[:4]  # the issue's: median, Wilcoxon, successive halving, patience
 
 
