@@ -88,14 +88,15 @@ def test_augment_model_domain_writes_sparser_copies(tmp_path, small_bag, small_s
 def test_augment_crops_the_scene(tmp_path, small_bag, small_seq):
     """``--crop-lateral-m`` by itself, and the degenerate model's open road (copy 1)."""
     from lidartune_ros.data.bag import read_sequence
-    for args, name in ((['--copies', '1', '--crop-lateral-m', '4'], 'small_aug0'),
-                       (['--copies', '2', '--model', 'degenerate'], 'small_aug1_rev')):
+    assert min(np.abs(c['y']).max() for c in small_seq.clouds) > 10.5  # something to cut
+    for args, name, crop in ((['--copies', '1', '--crop-lateral-m', '4'], 'small_aug0', 4.0),
+                             (['--copies', '2', '--model', 'degenerate'], 'small_aug1_rev',
+                              10.0)):
         result = cli('augment', str(small_bag), str(tmp_path / name), '--trans-noise', '0',
                      '--rot-noise-deg', '0', *args)
         assert result.returncode == 0, result.stderr
         lateral = np.abs(read_sequence(tmp_path / name / name).clouds[0]['y'])
-        assert np.abs(small_seq.clouds[0]['y']).max() > 10.5
-        assert lateral.max() <= (4.1 if name == 'small_aug0' else 10.1)
+        assert lateral.max() <= crop + 0.1  # range noise along the ray
 
 
 @pytest.mark.parametrize('case', ['missing_bag', 'no_topic', 'wrong_type', 'corrupt',

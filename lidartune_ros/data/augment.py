@@ -229,10 +229,11 @@ def degenerate_config(cfg: AugmentConfig, rng: np.random.Generator, copy: int
                       ) -> AugmentConfig:
     """The ``degenerate`` model's crop for copy ``copy``: ahead and behind cut (even), or
     the sides (odd); the config's own crops are the least it takes."""
-    crop = ({'crop_along_m': float(rng.uniform(12.0, 20.0))} if copy % 2 == 0
-            else {'crop_lateral_m': float(rng.uniform(6.0, 10.0))})
-    crop = {k: min(v, getattr(cfg, k) or v) for k, v in crop.items()}
-    return replace(cfg, trans_noise=0.0, rot_noise_deg=0.0, **crop)
+    name, low, high = ('crop_along_m', 12.0, 20.0) if copy % 2 == 0 else \
+        ('crop_lateral_m', 6.0, 10.0)
+    crop, own = float(rng.uniform(low, high)), getattr(cfg, name)
+    return replace(cfg, trans_noise=0.0, rot_noise_deg=0.0,
+                   **{name: min(crop, own) if own else crop})
 
 
 def perturb(seq: Sequence, cfg: AugmentConfig, copy: int) -> Sequence:
