@@ -18,6 +18,11 @@ node's conversion of a cloud as it came beside one in another layout (copied).
 - P1: one tuner trial on the sequence (``Evaluator.score``: set parameters, reset, lockstep
   replay, score) vs KissICP.register_frame in-process on the same frames.
 
+``--same-process`` (kiss_icp_node): the node is ``timed_kiss_node.py``, the bundled node with a
+service that registers the last trial's scans again in its own process; P1 is also given
+against that, both sides in one process: the trial ÷ the mean of that in-process time just
+before it and just after it.
+
 Each round starts a fresh node and runs the in-process side in a fresh process of its own: the
 same work in fresh processes takes 47-58 ms a scan here (issue 24), so a ratio of one pair of
 processes carries that spread, and the median over rounds of fresh pairs averages it out.
@@ -25,6 +30,7 @@ processes carries that spread, and the median over rounds of fresh pairs average
 
 import argparse
 import multiprocessing
+import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -155,6 +161,19 @@ def interleaved(seq, name: str, player, target) -> np.ndarray:
     return trips / np.array(took[1:])
 
 
+def time_in_node(node, executor, name: str) -> float:
+    """``timed_kiss_node.py``'s in-process time of the scans of its last trial [s]."""
+    from std_srvs.srv import Trigger
+    client = node.create_client(Trigger, f'/{name}/time_in_process')
+    try:
+        client.wait_for_service(timeout_sec=10.0)
+        future = client.call_async(Trigger.Request())
+        executor.spin_until_future_complete(future, timeout_sec=120.0)
+        return float(future.result().message)
+    finally:
+        node.destroy_client(client)
+
+
 def rounds(ratios: list[float]) -> str:
     return 'rounds: ' + ', '.join(f'{r:.3f}' for r in ratios)
 
@@ -165,13 +184,19 @@ def main() -> None:
     parser.add_argument('--rounds', type=int, default=3)
     parser.add_argument('--imu-rate', type=float, default=0.0)
     parser.add_argument('--node', choices=sorted(NODES), default='kiss_icp_node')
+    parser.add_argument('--same-process', action='store_true',
+                        help='also P1 against the pipeline in the node\'s own process')
     args = parser.parse_args()
     if args.node == 'rko_lio_node' and not args.imu_rate:
         parser.error('rko_lio_node needs an IMU: --imu-rate 200')
+    if args.same_process and args.node != 'kiss_icp_node':
+        parser.error('--same-process is for kiss_icp_node')
     seq = scans(args.frames, args.imu_rate)
     command, odom_topic, voxel, threads = NODES[args.node]
     command = ['lidartune', command, '--ros-args', '-r', 'pointcloud_topic:=/points',
                '-r', 'imu_topic:=/imu', '-p', f'{threads}:=1', '-p', 'pipeline:=kiss']
+    if args.same_process:
+        command[:2] = [sys.executable, str(Path(__file__).with_name('timed_kiss_node.py'))]
     values = {voxel: 1.0}
     apply_ros_environment(57)
     import rclpy
@@ -196,6 +221,7 @@ def main() -> None:
     for evaluator in evaluators.values():
         evaluator.replay(seq)  # the player builds the messages once, as before trial 0
     per_scan, trial, carrying, scanwise = {1: [], 2: []}, {1: [], 2: []}, [], []
+    same = []  # window-2 trial / the same scans in-process in the node's, around it
     try:
         for k in range(args.rounds):  # alternate, so both see the same machine load
             if k:  # a fresh node, warmed up as before trial 0
@@ -206,9 +232,15 @@ def main() -> None:
                 target.reset()
                 played = player.play(seq, alive=target.alive, window=window)
                 per_scan[window].append(np.median(played.scan_times_s) / np.median(direct))
+                bracket = args.same_process and window == 2  # the play's scans: the same
+                before = time_in_node(node, executor, args.node) if bracket else 0.0
                 start = time.perf_counter()
                 evaluator.score(seq, values)
-                trial[window].append((time.perf_counter() - start) / sum(direct))
+                took = time.perf_counter() - start
+                trial[window].append(took / sum(direct))
+                if bracket:
+                    same.append(took / np.mean([before, time_in_node(node, executor,
+                                                                     args.node)]))
             if args.imu_rate and args.node == 'kiss_icp_node':  # the same trial, no IMU
                 start = time.perf_counter()
                 evaluators[2].score(replace(seq, imu=None), values)
@@ -232,6 +264,9 @@ def main() -> None:
         print(f'P1 tuner trial (set, reset, replay, score), replay.window {window} / '
               f'in-process: {np.median(ratios):.3f}' + ('  (goal <= 1.05)' if window == 2 else '')
               + f'  ({rounds(ratios)})')
+    if same:
+        print(f'P1, replay.window 2 / in-process in the node\'s own process: '
+              f'{np.median(same):.3f}  ({rounds(same)})')
     if carrying:
         print(f'the same trial carrying the IMU / without it (window 2): '
               f'{np.median(carrying):.3f}')

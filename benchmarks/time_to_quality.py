@@ -59,7 +59,9 @@ SETUPS = {  # name: (study.pruner, in-run reports)
                                           'warmup_steps': 30}, True),
     'successive halving, in-run, warm-up 30': ({'type': 'successive_halving',
                                                 'warmup_steps': 30}, True),
-    'hyperband, in-run, warm-up 30': ({'type': 'hyperband', 'warmup_steps': 30}, True)}
+    'hyperband, in-run, warm-up 30': ({'type': 'hyperband', 'warmup_steps': 30}, True),
+    'patience 1.1 (per run)': ({'type': 'patience', 'factor': 1.1}, False),
+    'patience 1.25 (per run)': ({'type': 'patience', 'factor': 1.25}, False)}
 DEFAULT = list(SETUPS)[:4]  # the issue's: median, Wilcoxon, successive halving, patience
 
 
