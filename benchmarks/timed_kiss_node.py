@@ -12,15 +12,13 @@ machine (issue 24), more than the overhead measured.
 import sys
 import time
 
-import rclpy
-import rclpy.executors
 from kiss_icp.kiss_icp import KissICP
 from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import Trigger
 
 from lidartune_ros.data import pointcloud
 from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
-from lidartune_ros.ros.nodes.odometry_node import OdometryNode
+from lidartune_ros.ros.nodes.odometry_node import OdometryNode, spin
 
 
 class TimedKissNode(OdometryNode):
@@ -52,18 +50,5 @@ class TimedKissNode(OdometryNode):
         return response
 
 
-def main() -> int:
-    rclpy.init(args=sys.argv)
-    node = TimedKissNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
-
-
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(spin(TimedKissNode, sys.argv))

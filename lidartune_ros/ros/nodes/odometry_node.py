@@ -227,14 +227,19 @@ def entry_point(name: str, odom_topic: str, tunables: dict[str, Tunable],
         if '--help' in argv or '-h' in argv:
             print(f'usage: {name} [--ros-args ...]\n\n{doc.strip()}')
             return 0
-        rclpy.init(args=argv)
-        node = OdometryNode(name, odom_topic, tunables, build, **options)
-        try:
-            rclpy.spin(node)
-        except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-            pass
-        finally:
-            node.destroy_node()
-            rclpy.try_shutdown()
-        return 0
+        return spin(lambda: OdometryNode(name, odom_topic, tunables, build, **options), argv)
     return main
+
+
+def spin(make_node: Callable[[], Node], argv: list[str]) -> int:
+    """Init rclpy with ``argv``, spin the node ``make_node`` builds until shutdown, clean up."""
+    rclpy.init(args=argv)
+    node = make_node()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
