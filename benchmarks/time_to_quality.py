@@ -10,6 +10,13 @@ complete trial reaches the target.
 
     python benchmarks/time_to_quality.py [--seeds 0 1 2] [--trials 64] [--scans 80]
         [--report-every 20] [--copies 3] [--jobs 2] [--space small|wide|curated]
+        [--max-trials N] [--unpruned-from DIR ...]
+
+``--max-trials``: a set-up may run more trials than the unpruned study (pruned trials are
+cheap: more of them is what pruning buys), up to N, and stops once it has replayed as many
+scans as the whole unpruned study (past that it cannot beat it). ``--unpruned-from``: per
+seed, the work directory an earlier run printed, whose unpruned study is reused (the same
+seeds and options: it is seeded, so a rerun gives the same trials).
 
 ``--space``: ``small`` (3 parameters, voxel from 0.5 m); ``wide`` (6: ``small`` with the
 motion threshold, deskew and the max range), where TPE needs more trials to come near its
@@ -68,20 +75,23 @@ DEFAULT = list(SETUPS)[:4]  # the issue's: median, Wilcoxon, successive halving,
 class StopAt:
     """The study's control: it stops after the first complete trial at or below ``target``."""
 
-    def __init__(self, target: float | None) -> None:
-        self.target, self.reached = target, False
+    def __init__(self, target: float | None, budget: float = np.inf) -> None:
+        self.target, self.budget, self.reached, self.scans = target, budget, False, 0
 
     def trial_finished(self, study, trial, best) -> None:
         self.reached |= self.target is not None and trial.state.name == 'COMPLETE' and \
             trial.value <= self.target
+        self.scans += trial.user_attrs.get('scans', 0)
 
     def hold(self) -> bool:
-        return self.reached
+        return self.reached or self.scans >= self.budget
 
 
 def run_study(out: Path, data: Data, seed: int, pruner, every: int, n_trials: int,
-              space: dict, target: float | None = None) -> tuple[optuna.Study, float]:
-    """The study, and its wall time [s]; it stops at the first trial at or below ``target``."""
+              space: dict, target: float | None = None,
+              budget: float = np.inf) -> tuple[optuna.Study, float]:
+    """The study, and its wall time [s]; it stops at the first trial at or below ``target``
+    or once it has replayed ``budget`` scans."""
     cfg = parse_config({
         'study': {'name': 'ttq', 'n_trials': n_trials, 'pruner': pruner,
                   'sampler': {'type': 'tpe', 'seed': seed, 'n_startup_trials': 8}},
@@ -91,7 +101,7 @@ def run_study(out: Path, data: Data, seed: int, pruner, every: int, n_trials: in
     node = InProcessKiss({k: v for k, v in FIXED.items() if k not in space})
     out.mkdir(parents=True)
     tuner = Tuner(cfg, Evaluator(cfg, node, node), data, out, f'sqlite:///{out / "s.db"}',
-                  'ttq', control=StopAt(target))
+                  'ttq', control=StopAt(target, budget))
     start = time.monotonic()
     tuner.run(n_trials)
     return tuner.study, time.monotonic() - start
@@ -113,12 +123,14 @@ def wall_until(study: optuna.Study, trials: int) -> float:
     return (done[-1].datetime_complete - done[0].datetime_start).total_seconds()
 
 
+def load(work: Path, name: str) -> optuna.Study:
+    return optuna.load_study(study_name='ttq', storage=f'sqlite:///{work / name / "s.db"}')
+
+
 def summarize(work: Path, setups: list[str]) -> dict[str, tuple]:
     """One seed's rows from the studies it left in ``work`` (plain/, 0/, 1/, ...): each
     set-up as far as it got."""
-    def load(name: str) -> optuna.Study:
-        return optuna.load_study(study_name='ttq', storage=f'sqlite:///{work / name / "s.db"}')
-    plain = load('plain')
+    plain = load(work, 'plain')
     done = [t for t in plain.trials if t.state.name == 'COMPLETE']
     target = min(t.value for t in done) * 1.02
     base_scans, base_trials = until(plain, target)
@@ -127,7 +139,7 @@ def summarize(work: Path, setups: list[str]) -> dict[str, tuple]:
                      total)}
     for i, name in enumerate(setups):
         if (work / str(i) / 's.db').is_file():
-            study = load(str(i))
+            study = load(work, str(i))
             reached = until(study, target)
             rows[name] = (reached, wall_until(study, reached[1]) if reached else np.inf,
                           base_scans, total)
@@ -148,19 +160,26 @@ def one_seed(seed: int, args: argparse.Namespace) -> dict[str, tuple]:
     data = Data([seq, *augmented_copies(seq, cfg.augmentation)], [seq], [])
     tmp = Path(tempfile.mkdtemp())
     space = SPACES[args.space]
-    plain, plain_s = run_study(tmp / 'plain', data, seed, 'none', 0, args.trials, space)
+    if args.unpruned_from:
+        earlier = args.unpruned_from[args.seeds.index(seed)]
+        plain = load(earlier, 'plain')
+        plain_s = wall_until(plain, len(plain.trials))
+    else:
+        plain, plain_s = run_study(tmp / 'plain', data, seed, 'none', 0, args.trials, space)
     target = plain.best_value * 1.02
     base_scans, base_trials = until(plain, target)
     total = sum(t.user_attrs.get('scans', 0) for t in plain.trials)
-    lines = [f'seed {seed}: unpruned best {plain.best_value:.4f} % in {args.trials} trials '
-             f'({plain_s:.0f} s, {total} scans); target {target:.4f} %, reached by trial '
-             f'{base_trials} after {base_scans} scans']
+    lines = [f'seed {seed} ({tmp}): unpruned best {plain.best_value:.4f} % in '
+             f'{len(plain.trials)} trials ({plain_s:.0f} s, {total} scans); target '
+             f'{target:.4f} %, reached by trial {base_trials} after {base_scans} scans']
     rows = {'none': ((base_scans, base_trials), wall_until(plain, base_trials), base_scans,
                      total)}
     for i, name in enumerate(args.setups):
         pruner, in_run = SETUPS[name]
         study, wall = run_study(tmp / str(i), data, seed, pruner,
-                                args.report_every if in_run else 0, args.trials, space, target)
+                                args.report_every if in_run else 0,
+                                args.max_trials or args.trials, space, target,
+                                total if args.max_trials else np.inf)
         reached = until(study, target)
         n_pruned = sum(t.state.name == 'PRUNED' for t in study.trials)
         rows[name] = (reached, wall, base_scans, total)
@@ -182,9 +201,15 @@ def main() -> None:
     parser.add_argument('--setups', nargs='+', default=DEFAULT, choices=list(SETUPS))
     parser.add_argument('--jobs', type=int, default=1, help='seeds run side by side')
     parser.add_argument('--space', choices=sorted(SPACES), default='small')
+    parser.add_argument('--max-trials', type=int,
+                        help='a set-up\'s trials at most, within the unpruned study\'s scans')
+    parser.add_argument('--unpruned-from', type=Path, nargs='+',
+                        help='per seed, an earlier run\'s work directory: its unpruned study')
     parser.add_argument('--summarize', type=Path, nargs='+',
                         help='only the table, from the studies of earlier runs (one per seed)')
     args = parser.parse_args()
+    if args.unpruned_from and len(args.unpruned_from) != len(args.seeds):
+        parser.error('--unpruned-from takes one directory per seed')
     if args.summarize:
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         per_seed = [summarize(work, args.setups) for work in args.summarize]
