@@ -161,17 +161,13 @@ def interleaved(seq, name: str, player, target) -> np.ndarray:
     return trips / np.array(took[1:])
 
 
-def time_in_node(node, executor, name: str) -> float:
-    """``timed_kiss_node.py``'s in-process time of the scans of its last trial [s]."""
-    from std_srvs.srv import Trigger
-    client = node.create_client(Trigger, f'/{name}/time_in_process')
-    try:
-        client.wait_for_service(timeout_sec=10.0)
-        future = client.call_async(Trigger.Request())
-        executor.spin_until_future_complete(future, timeout_sec=120.0)
-        return float(future.result().message)
-    finally:
-        node.destroy_client(client)
+def time_in_node(client, executor) -> float:
+    """``timed_kiss_node.py``'s in-process time of the scans of its last trial [s], asked
+    through ``client`` (its ``~/time_in_process``, which outlives a restart of the node)."""
+    client.wait_for_service(timeout_sec=10.0)
+    future = client.call_async(client.srv_type.Request())
+    executor.spin_until_future_complete(future, timeout_sec=120.0)
+    return float(future.result().message)
 
 
 def rounds(ratios: list[float]) -> str:
@@ -202,6 +198,7 @@ def main() -> None:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+    from std_srvs.srv import Trigger
 
     from lidartune_ros.ros.replay import LockstepPlayer
     from lidartune_ros.ros.target import Target
@@ -222,6 +219,8 @@ def main() -> None:
         evaluator.replay(seq)  # the player builds the messages once, as before trial 0
     per_scan, trial, carrying, scanwise = {1: [], 2: []}, {1: [], 2: []}, [], []
     same = []  # window-2 trial / the same scans in-process in the node's, around it
+    if args.same_process:
+        timer = node.create_client(Trigger, f'/{args.node}/time_in_process')
     try:
         for k in range(args.rounds):  # alternate, so both see the same machine load
             if k:  # a fresh node, warmed up as before trial 0
@@ -233,14 +232,13 @@ def main() -> None:
                 played = player.play(seq, alive=target.alive, window=window)
                 per_scan[window].append(np.median(played.scan_times_s) / np.median(direct))
                 bracket = args.same_process and window == 2  # the play's scans: the same
-                before = time_in_node(node, executor, args.node) if bracket else 0.0
+                before = time_in_node(timer, executor) if bracket else 0.0
                 start = time.perf_counter()
                 evaluator.score(seq, values)
                 took = time.perf_counter() - start
                 trial[window].append(took / sum(direct))
                 if bracket:
-                    same.append(took / np.mean([before, time_in_node(node, executor,
-                                                                     args.node)]))
+                    same.append(took / np.mean([before, time_in_node(timer, executor)]))
             if args.imu_rate and args.node == 'kiss_icp_node':  # the same trial, no IMU
                 start = time.perf_counter()
                 evaluators[2].score(replace(seq, imu=None), values)
