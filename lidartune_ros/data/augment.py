@@ -288,11 +288,11 @@ def augmented_copy(seq: Sequence, cfg: AugmentConfig, copy: int) -> Sequence:
     """Copy ``copy`` of ``seq``: deterministic per (sequence name, copy, seed, scan)."""
     if not 0 <= copy < cfg.copies:
         raise ConfigError(f'augmentation copy {copy} is outside 0..{cfg.copies - 1}')
-    out = perturb(seq, cfg, copy)
-    suffix = f'aug{copy}' + ('_rev' if cfg.is_reversed(copy) else '')
-    if cfg.is_reversed(copy):
-        out = reverse(out)
-    return replace(out, name=f'{seq.name}_{suffix}')
+    reversed_ = cfg.is_reversed(copy)
+    # Reverse first: a reversed sweep's truth is re-sampled a sweep earlier, which must be
+    # done on the unperturbed truth (re-sampling GT * T^-1 would mix two frames' T).
+    out = perturb(reverse(seq) if reversed_ else seq, cfg, copy)
+    return replace(out, name=f'{seq.name}_aug{copy}' + ('_rev' if reversed_ else ''))
 
 
 def augmented_copies(seq: Sequence, cfg: AugmentConfig) -> list[Sequence]:
