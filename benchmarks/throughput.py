@@ -1,9 +1,14 @@
-"""P5/P6: augmentation and simulator throughput on one core (medians of repeated runs).
+"""P5/P6: augmentation and simulator throughput on one core (medians of repeated runs), and
+P6 for the whole ``lidartune simulate`` command (start-up and bag writing included).
 
-    python benchmarks/throughput.py
+    python benchmarks/throughput.py [--command-frames 60]
 """
 
+import argparse
 import os
+import subprocess
+import sys
+import tempfile
 import time
 
 os.environ.setdefault('OMP_NUM_THREADS', '1')
@@ -23,7 +28,24 @@ def median_time(fn, repeats: int = 5) -> float:
     return float(np.median(times))
 
 
+def command_rate(sensor: str, scene: str, frames: int) -> float:
+    """Scans per second of ``lidartune simulate`` as a whole, pinned to one core."""
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        subprocess.run(['taskset', '-c', '0', sys.executable, '-m', 'lidartune_ros', 'simulate',
+                        f'{tmp}/bag', '--sensor', sensor, '--scene', scene, '--frames',
+                        str(frames)], check=True, capture_output=True)
+        return frames / (time.perf_counter() - start)
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument('--command-frames', type=int, default=60)
+    args = parser.parse_args()
+    for sensor, goal in (('hdl64', 10), ('vlp16', 30)):
+        rate = command_rate(sensor, 'urban', args.command_frames)
+        print(f'P6 lidartune simulate --sensor {sensor} --scene urban --frames '
+              f'{args.command_frames}: {rate:5.1f} scans/s for the whole command (goal >= {goal})')
     rng = np.random.default_rng(0)
     clouds = [rng.uniform(-60, 60, (3, 120_000)).astype(np.float32) for _ in range(20)]
     transform = random_transforms(rng, 1, 0.05, 0.25)[0]

@@ -140,9 +140,9 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
         zmax = world.zmax[prism][:, None, :].astype(f32)
         tau, z0 = tan_el[:, :, None].astype(f32), oz[:, None, None].astype(f32)
         s0 = np.maximum(s_in, 0.0)
-        z_at = z0 + s0 * tau
-        side = (z_at >= zmin) & (z_at <= zmax)
-        with np.errstate(divide='ignore', invalid='ignore'):  # where it crosses the roof's
+        with np.errstate(divide='ignore', invalid='ignore'):  # an empty slot: inf x 0
+            z_at = z0 + s0 * tau
+            side = (z_at >= zmin) & (z_at <= zmax)  # where it crosses the roof's
             cap = (np.where(z_at > zmax, zmax, zmin) - z0) / tau  # or the underside's height
         hit = np.where(side, s0, cap)
         # inside the footprint (an empty slot's s_out is -inf; NaN compares False)
@@ -162,7 +162,7 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
         on_side = np.take_along_axis(side, first[..., None], 2)[..., 0]
         facing = np.where(met & on_side, wall[rows, first], facing)
     bx, by = np.cos(beam_az), np.sin(beam_az)  # (C, B) or (C, 1)
-    ground = _ground(world, ox, oy, oz, bx, by, tan_el, max_range)
+    ground = _ground(world, ox, oy, oz, bx, by, tan_el, max_range, best)
     on_ground = ground < best
     distance = np.where(on_ground, ground, best)
     cos_el = 1.0 / np.sqrt(1.0 + tan_el ** 2)
@@ -172,7 +172,8 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
     if len(row):
         d = ground[row, beam]
         bx_, by_ = (np.broadcast_to(v, tan_el.shape)[row, beam] for v in (bx, by))
-        gx, gy = world.terrain.gradient(ox[row] + d * bx_, oy[row] + d * by_)
+        gx, gy = world.terrain.gradient((ox[row] + d * bx_).astype(np.float32),
+                                        (oy[row] + d * by_).astype(np.float32))
         along = gx * bx_ + gy * by_  # the ray . the terrain's normal (-gx, -gy, 1)
         cos_inc[row, beam] = np.abs(sin_el[row, beam] * np.sign(tan_el[row, beam])
                                     - cos_el[row, beam] * along) / np.sqrt(1 + gx ** 2 + gy ** 2)
@@ -187,22 +188,27 @@ def _pick(mask: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
-            samples: int = 4, bisections: int = 6, illinois: int = 3) -> np.ndarray:
+            limit: np.ndarray | None = None, samples: int = 4, bisections: int = 6,
+            illinois: int = 3) -> np.ndarray:
     """Horizontal distance to the terrain along each ray (C, B), inf when missed; ``ux``,
-    ``uy`` its horizontal direction, (C, B) or (C, 1) (a level sensor's column).
+    ``uy`` its horizontal direction, (C, B) or (C, 1) (a level sensor's column). Rays whose
+    bracket starts past ``limit`` (C, B) (a prism met first) are not solved: inf.
 
     The terrain stays within +-A of its plane, which brackets the first crossing; the bracket
     is sampled, narrowed by bisection, then closed by Illinois (regula falsi) steps. The wave
-    phases are linear in the horizontal distance along a ray: they are set up once per ray
-    (per column, which all beams of a level sensor share), not per step.
+    phases are linear in the horizontal distance along a ray: they are set up once per ray,
+    not per step.
     """
     terrain = world.terrain
     f32 = np.float32  # plenty for the ground (mm at km) and twice as fast in the sines below
-    ox, oy, oz = (v[:, None].astype(f32) for v in (ox, oy, oz))
-    ux, uy = ux.astype(f32), uy.astype(f32)
     tau = np.asarray(tan_el, dtype=f32)  # (C, B)
-    descent = terrain.slope_x * ux + terrain.slope_y * uy - tau  # ray's drop toward the plane
-    above = oz - terrain.slope_x * ox - terrain.slope_y * oy - terrain.offset  # over the plane
+    ox, oy, oz = (np.broadcast_to(v.astype(f32)[:, None], tau.shape) for v in (ox, oy, oz))
+    ux, uy = (np.broadcast_to(v.astype(f32), tau.shape) for v in (ux, uy))
+    # NumPy scalars are not weak: a float64 slope would turn every array below into float64
+    slope_x, slope_y, offset = (f32(v) for v in (terrain.slope_x, terrain.slope_y,
+                                                 terrain.offset))
+    descent = slope_x * ux + slope_y * uy - tau  # ray's drop toward the plane
+    above = oz - slope_x * ox - slope_y * oy - offset  # over the plane
     bound = float(np.abs(terrain.waves[:, 0]).sum()) if len(terrain.waves) else 0.0
     down = descent > 1e-6
     with np.errstate(divide='ignore', invalid='ignore'):
@@ -210,11 +216,20 @@ def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
         far = np.where(down, np.minimum((above + bound) / descent, 2.0 * max_range), 0.0)
     if not bound:
         return np.where(down & (far > 0), far.astype(np.float64), _INF)
+    solve = down & (far > near)
+    if limit is not None:
+        solve &= near < limit
+    rays = np.nonzero(solve)
+    out = np.full(tau.shape, _INF)
+    if not len(rays[0]):
+        return out
+    ox, oy, ux, uy, above, descent, near, far = (v[rays] for v in (
+        ox, oy, ux, uy, above, descent, near, far))
     waves = terrain.waves.astype(f32)
-    phase0 = (ox * waves[:, 1] + oy * waves[:, 2] + waves[:, 3]).T[..., None]  # (W, C, 1)
-    omega = np.stack([ux * kx + uy * ky for kx, ky in waves[:, 1:3]])  # (W, C, B or 1)
+    phase0 = ox * waves[:, 1:2] + oy * waves[:, 2:3] + waves[:, 3:4]  # (W, rays)
+    omega = ux * waves[:, 1:2] + uy * waves[:, 2:3]
 
-    def clearance(dist):  # (C, B): ray height over the terrain; in place, no temporaries
+    def clearance(dist):  # ray height over the terrain; in place, no temporaries
         c, wave = above - dist * descent, np.empty_like(dist)
         for w, amplitude in enumerate(waves[:, 0]):
             np.multiply(dist, omega[w], out=wave)
@@ -256,4 +271,5 @@ def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
             lo, c_lo = _pick(under, lo, root), _pick(under, c_lo, c)
             hi, c_hi = _pick(under, root, hi), _pick(under, c, c_hi)
         root = secant()
-    return np.where((found > 0) & down & (far > near), root.astype(np.float64), _INF)
+    out[rays] = np.where(found > 0, root, _INF)
+    return out
