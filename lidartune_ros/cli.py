@@ -138,6 +138,9 @@ def _tune(args: argparse.Namespace) -> int:
     for flag, value in (('--n-trials', args.n_trials), ('--workers', args.workers)):
         if value is not None and value < 1:
             raise LidartuneError(f'{flag}: must be >= 1, got {value}')
+    if args.timeout_min is not None and not 0 < args.timeout_min < float('inf'):
+        raise LidartuneError(f'--timeout-min: must be a number of minutes > 0, got '
+                             f'{args.timeout_min}')
     if args.auto:
         args.config = _auto_config(args)
     elif not args.config:
@@ -147,7 +150,8 @@ def _tune(args: argparse.Namespace) -> int:
                                 'out': args.out, 'workers': args.workers or 0,
                                 'new_study': args.new_study, 'force_resume': args.force_resume,
                                 'pool_worker': args.worker_of_pool,
-                                'network': args.network or ''})
+                                'network': args.network or '',
+                                'timeout_min': args.timeout_min or 0.0})
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -280,7 +284,11 @@ def build_parser() -> argparse.ArgumentParser:
                         'x0.25..x4 around its values; our nodes use their curated spaces)')
     p.add_argument('--input-topic', default='/points')
     p.add_argument('--odom-topic', default='/kiss/odometry')
-    p.add_argument('--n-trials', type=int)
+    p.add_argument('--n-trials', type=int,
+                   help='trials the study holds when done (study.n_trials)')
+    p.add_argument('--timeout-min', type=float, metavar='M',
+                   help='start no new trial after M minutes; the running one finishes, the '
+                        'outputs are written, exit 0; rerun to resume (study.timeout_min)')
     p.add_argument('--storage', help='study storage URL (also: $LIDARTUNE_STORAGE, '
                                       'study.storage_file)')
     p.add_argument('--study')

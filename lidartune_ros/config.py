@@ -44,6 +44,7 @@ class StudyConfig:
     sampler: SamplerConfig = field(default_factory=SamplerConfig)
     pruner: PrunerConfig = field(default_factory=PrunerConfig)
     workers: int = 1
+    timeout_min: float = 0.0        # no new trial starts after this many minutes, 0 = none
     max_consecutive_fails: int = 5  # stop after this many FAILs in a row alike, 0 = never
     warm_start: list[Any] = field(default_factory=list)  # earlier studies: OUT_DIR or
     warm_start_k: int = 3           # {storage: URL, study: NAME}; their best k trials first
@@ -392,6 +393,9 @@ def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
     if cfg.study.max_consecutive_fails < 0:
         raise ConfigError(f'study.max_consecutive_fails: must be >= 0 (0 = never stop), '
                           f'got {cfg.study.max_consecutive_fails}')
+    if not cfg.study.timeout_min >= 0 or cfg.study.timeout_min == float('inf'):
+        raise ConfigError(f'study.timeout_min: must be a number of minutes >= 0 (0: no '
+                          f'timeout), got {cfg.study.timeout_min}')
     if cfg.study.workers < 1:
         raise ConfigError(f'study.workers: must be >= 1, got {cfg.study.workers}')
     if cfg.objective.report_every < 0:

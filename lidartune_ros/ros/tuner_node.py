@@ -39,7 +39,8 @@ from lidartune_ros.tuning.workers import FILE_SCHEMES, spawn_workers, worker_see
 LOG = logging.getLogger('lidartune')
 CONTROL, RUN, PAUSE, STOP = 'control', 'run', 'pause', 'stop'  # the study's steering attribute
 SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out', 'workers': 0,
-            'new_study': False, 'force_resume': False, 'pool_worker': False, 'network': ''}
+            'new_study': False, 'force_resume': False, 'pool_worker': False, 'network': '',
+            'timeout_min': 0.0}
 
 
 class TunerNode(Node):
@@ -79,9 +80,14 @@ class TunerNode(Node):
     def setting(self, name: str):
         """A setting, checked against the type and range of its default."""
         value, default = self.get_parameter(name).value, SETTINGS[name]
+        if isinstance(default, float) and type(value) is int:  # -p timeout_min:=5
+            value = float(value)
         if type(value) is not type(default):
-            kind = {str: 'a string', int: 'a whole number', bool: 'true or false'}
+            kind = {str: 'a string', int: 'a whole number', bool: 'true or false',
+                    float: 'a number'}
             raise ConfigError(f'{name}: must be {kind[type(default)]}, got {value!r}')
+        if isinstance(value, float) and not 0 <= value < float('inf'):
+            raise ConfigError(f'{name}: must be >= 0 (0: the config\'s value), got {value}')
         if isinstance(value, int) and not isinstance(value, bool) and value < 0:
             raise ConfigError(f'{name}: must be >= 1 (0: the config\'s value), got {value}')
         return value
@@ -159,6 +165,8 @@ def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
         study = replace(study, storage=storage)
     if node.setting('workers'):
         study = replace(study, workers=node.setting('workers'))
+    if node.setting('timeout_min'):
+        study = replace(study, timeout_min=float(node.setting('timeout_min')))
     if study.workers > 1 and study.storage.startswith('journal'):
         raise ConfigError('study.workers: journal storage records no heartbeats, so a killed '
                           'worker\'s trial would never be retried: use sqlite:/// or '
@@ -201,7 +209,8 @@ def worker_argv(node: TunerNode, cfg: TunerConfig, out: Path, study_name: str) -
     return [str(Path(node.setting('config')).resolve()), '--out', str(out),
             '--n-trials', str(cfg.study.n_trials), '--study', study_name,
             *(['--force-resume'] if node.setting('force_resume') else []),
-            *(['--network', node.setting('network')] if node.setting('network') else [])]
+            *(['--network', node.setting('network')] if node.setting('network') else []),
+            *(['--timeout-min', str(cfg.study.timeout_min)] if cfg.study.timeout_min else [])]
 
 
 def _check_out(out: Path) -> None:
@@ -314,7 +323,7 @@ def _run(node: TunerNode, stack: ExitStack) -> int:
         {STORAGE_ENV: storage})
     interrupted, finished = False, False
     try:
-        tuner.run(cfg.study.n_trials)
+        tuner.run(cfg.study.n_trials, cfg.study.timeout_min)
         finished = True
     except KeyboardInterrupt:
         interrupted = True
@@ -337,6 +346,11 @@ def _run(node: TunerNode, stack: ExitStack) -> int:
         except StudyError:  # no trial completed: trials.csv is written, nothing else to say
             pass
         return 130
+    if not tuner.complete():  # study.timeout_min: the trials so far, no replay
+        print(tuner.finish(evaluate=False))
+        LOG.info('timed out after %g min: outputs for the trials so far in %s; rerun the same '
+                 'command to resume', cfg.study.timeout_min, out)
+        return 0
     print(tuner.finish())
     LOG.info('outputs in %s', out)
     return 0

@@ -6,6 +6,7 @@ import logging
 import warnings
 from collections.abc import Callable, Mapping
 
+import numpy as np
 import optuna
 
 from lidartune_ros.config import ParamSpec, PrunerConfig, SamplerConfig
@@ -56,6 +57,11 @@ def auto_sampler(space: Mapping[str, ParamSpec]) -> str:
 
 SAMPLERS: dict[str, Callable[[SamplerConfig, Constraints], optuna.samplers.BaseSampler]] = {
     'tpe': _tpe, 'random': _random, 'gp': _gp, 'auto': _tpe}
+
+
+def trial_seed(seed: int, counted: int) -> int:
+    """The sampler seed for a study's ``counted``-th trial (a 32-bit draw of both)."""
+    return int(np.random.SeedSequence([seed, counted]).generate_state(1)[0])
 
 
 def make_sampler(cfg: SamplerConfig, constrained: bool = False,

@@ -31,6 +31,7 @@ from lidartune_ros.report.write import Outcome, chosen_trial, write_outputs
 from lidartune_ros.tuning.dataset import Data
 from lidartune_ros.tuning.definition import study_definition
 from lidartune_ros.tuning.evaluator import Evaluator, SequenceScore, aggregate
+from lidartune_ros.tuning.search import make_sampler, trial_seed
 from lidartune_ros.tuning.space import (
     baseline,
     check_against_node,
@@ -226,9 +227,11 @@ class Tuner:
                  trial.state.name, value, best_txt, counted, self.cfg.study.n_trials,
                  _duration(eta), _params_text(trial.params))
 
-    def run(self, n_trials: int) -> None:
-        """Run until the study holds ``n_trials`` trials, shared with any other worker."""
+    def run(self, n_trials: int, timeout_min: float = 0.0) -> None:
+        """Run until the study holds ``n_trials`` trials, shared with any other worker; with
+        ``timeout_min``, start no trial after that many minutes (the running one finishes)."""
         self._started, self._done_here, self._eta = time.monotonic(), 0, ''
+        deadline = self._started + 60.0 * timeout_min if timeout_min else float('inf')
         gate = TrialGate(self.storage, self.study_name)
         with gate():
             if not self.study.get_trials(deepcopy=False):  # trial 0: the node's own values
@@ -236,8 +239,24 @@ class Tuner:
                 for params in self.warm:  # then the best of earlier studies
                     self.study.enqueue_trial(params, user_attrs={'warm_start': True})
         with sigterm_as_interrupt():
-            run_shared(self.study, gate, n_trials, self._run_trial, self.control.hold,
-                       self._check)
+            run_shared(self.study, gate, n_trials, self._run_trial,
+                       lambda: time.monotonic() >= deadline or self.control.hold(),
+                       self._check, self._reseed)
+
+    def complete(self) -> bool:
+        """The study holds its ``n_trials`` trials, none of them still to run."""
+        trials = self.study.get_trials(deepcopy=False)
+        return counted_trials(trials) >= self.cfg.study.n_trials and not any(
+            t.state in (optuna.trial.TrialState.WAITING, optuna.trial.TrialState.RUNNING)
+            for t in trials)
+
+    def _reseed(self, counted: int) -> None:
+        """The sampler for the study's ``counted``-th trial, seeded by that count: a study
+        stopped and resumed draws what it would have drawn in one go (a sampler's state is
+        its random generator, which a new process would restart)."""
+        self.study.sampler = make_sampler(
+            replace(self.cfg.study.sampler, seed=trial_seed(self.cfg.study.sampler.seed, counted)),
+            self.cfg.objective.min_scans_per_s > 0, self.cfg.parameters)
 
     def _check(self, trials: list[optuna.trial.FrozenTrial]) -> None:
         reason = why_stop(trials, self.cfg.study.max_consecutive_fails)

@@ -23,6 +23,7 @@ import optuna
 from optuna.storages import BaseStorage
 
 from lidartune_ros.guard import die_with_parent
+from lidartune_ros.tuning.stop_rules import INTERRUPTED
 from lidartune_ros.tuning.storage_url import driver_url, mask_url
 
 LOG = logging.getLogger('lidartune')
@@ -100,22 +101,26 @@ def heartbeat(storage: BaseStorage, trial: optuna.Trial) -> Iterator[None]:
 
 
 def counted_trials(trials: list[optuna.trial.FrozenTrial]) -> int:
-    """Trials toward ``n_trials``: all but those a dead worker left (failed stale, retried).
+    """Trials toward ``n_trials``: all but those a dead worker left (failed stale, retried)
+    and those a Ctrl-C or SIGTERM cut short: a resumed study runs them again (with the
+    sampler seeded by this count, drawing the same parameters).
 
     A trial the tuner itself fails carries a ``fail_reason``; a stale one does not.
     """
     return sum(1 for t in trials if t.state in COUNTED
-               or (t.state == FAIL and 'fail_reason' in t.user_attrs))
+               or (t.state == FAIL and t.user_attrs.get('fail_reason', INTERRUPTED)
+                   != INTERRUPTED))
 
 
 def run_shared(study: optuna.Study, gate: TrialGate, n_trials: int,
                run_trial: Callable[[optuna.Trial], None],
                hold: Callable[[], bool] = lambda: False,
                check: Callable[[list[optuna.trial.FrozenTrial]], None] = lambda trials: None,
-               ) -> None:
+               before_ask: Callable[[int], None] = lambda counted: None) -> None:
     """Ask and run trials until the study holds ``n_trials`` (with every other worker).
 
-    ``check`` sees the trials (every worker's) before each ask and raises to stop the study.
+    ``check`` sees the trials (every worker's) before each ask and raises to stop the study;
+    ``before_ask`` gets the number of trials counted toward ``n_trials`` so far.
 
     Stale trials of dead workers are failed (and re-queued by the storage's callback) on
     the way, checked once per heartbeat interval; ``hold`` blocks while paused and says when
@@ -138,7 +143,10 @@ def run_shared(study: optuna.Study, gate: TrialGate, n_trials: int,
                 if full and not open_trials:
                     return
                 waiting = any(t.state == WAITING for t in open_trials)
-                trial = study.ask() if waiting or not full else None
+                trial = None
+                if waiting or not full:
+                    before_ask(counted_trials(trials))
+                    trial = study.ask()
             if trial is None:  # others still run trials; one may be stale and retried
                 time.sleep(1.0)
                 checked = -float('inf')

@@ -1,0 +1,396 @@
+"""A long experiment whose whole state lives in the repository: the paper's Table I/II at the
+paper's scale, advanced a budget at a time by the real tuner (``lidartune tune``).
+
+    python benchmarks/campaign.py init NAME --protocol FILE.yaml
+    python benchmarks/campaign.py advance NAME --budget-min M [--workers N]
+    python benchmarks/campaign.py status NAME [--json]
+    python benchmarks/campaign.py table NAME
+
+``benchmarks/campaigns/NAME/`` holds the protocol, one Optuna journal per arm (append-only
+text), the bags' SHA-256 digests, the wall time spent per arm and each evaluated arm's
+results. Bags are not kept there: every ``advance`` regenerates them (the simulator is seeded)
+with the ``lidartune_ros`` of the protocol's ``generator`` commit (``git archive``, so later
+changes to the simulator leave the campaign's data as it was) into a cache outside the
+repository (``$LIDARTUNE_CAMPAIGN_CACHE``, default ``~/.cache/lidartune/campaigns``), and stops
+before any trial when a bag's bytes differ from its digest.
+
+An arm is one study: train on the protocol's train sequences (with ``copies`` augmented copies
+each), ``trials`` trials, trial 0 the node's defaults (the baseline). ``advance`` runs the arms
+in order with ``lidartune tune --timeout-min`` (no trial starts after the budget; the running
+one finishes); a trial killed mid-way is drawn again on the next ``advance`` (the sampler is
+seeded by the count of trials done). An arm whose trials are all done is evaluated once (its
+best and its baseline on every train and test sequence, the tuner's final evaluation) and its
+results are copied into the campaign.
+"""
+
+import argparse
+import hashlib
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tarfile
+import time
+from pathlib import Path
+
+import optuna
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+CAMPAIGNS = Path(os.environ.get('LIDARTUNE_CAMPAIGNS', ROOT / 'benchmarks' / 'campaigns'))
+CACHE = Path(os.environ.get('LIDARTUNE_CAMPAIGN_CACHE',
+                            Path.home() / '.cache' / 'lidartune' / 'campaigns'))
+SITTING_MIN = 150  # what one sitting gives a campaign, for the estimate in ``status``
+NODE = ['lidartune', 'kiss-icp-node', '--ros-args', '-r', 'pointcloud_topic:=/points',
+        '-p', 'registration.max_num_threads:=1']
+
+
+class CampaignError(Exception):
+    """One line for the user: what is wrong, where, and how to fix it."""
+
+
+def _dir(name: str) -> Path:
+    return CAMPAIGNS / name
+
+
+def protocol(name: str) -> dict:
+    path = _dir(name) / 'protocol.yaml'
+    if not path.is_file():
+        raise CampaignError(f'no campaign {name!r} ({path}): run init first')
+    return yaml.safe_load(path.read_text())
+
+
+def check_protocol(proto: dict) -> None:
+    for key in ('generator', 'sensor', 'sequences', 'train', 'test', 'arms', 'space', 'seed',
+                'lengths'):
+        if key not in proto:
+            raise CampaignError(f'protocol: {key} is missing')
+    unknown = [s for s in [*proto['train'], *proto['test']] if s not in proto['sequences']]
+    if unknown:
+        raise CampaignError(f'protocol: train/test name sequences not in sequences: {unknown}')
+    for arm, spec in proto['arms'].items():
+        if int(spec.get('trials', 0)) < 1:
+            raise CampaignError(f'protocol: arms.{arm}.trials must be >= 1')
+
+
+def init(name: str, protocol_file: Path) -> None:
+    here = _dir(name)
+    if (here / 'protocol.yaml').exists():
+        raise CampaignError(f'campaign {name!r} exists ({here}); pick another name')
+    proto = yaml.safe_load(protocol_file.read_text())
+    if proto.get('generator', {}).get('commit') in (None, 'HEAD'):
+        commit = subprocess.run(['git', '-C', str(ROOT), 'rev-parse', 'HEAD'], check=True,
+                                capture_output=True, text=True).stdout.strip()
+        proto['generator'] = {'commit': commit}
+    check_protocol(proto)
+    here.mkdir(parents=True)
+    (here / 'protocol.yaml').write_text(yaml.safe_dump(proto, sort_keys=False))
+    print(f'campaign {name}: {here / "protocol.yaml"}')
+
+
+# -- data ---------------------------------------------------------------------------------
+def generator(commit: str) -> Path:
+    """The ``lidartune_ros`` package of ``commit``, unpacked once into the cache."""
+    where = CACHE / 'generators' / commit
+    if not (where / 'lidartune_ros').is_dir():
+        where.mkdir(parents=True, exist_ok=True)
+        archive = subprocess.run(['git', '-C', str(ROOT), 'archive', commit, 'lidartune_ros'],
+                                 capture_output=True)
+        if archive.returncode:
+            raise CampaignError(f'generator commit {commit} is not in this repository: '
+                                f'{archive.stderr.decode().strip()}')
+        tmp = where / 'archive.tar'
+        tmp.write_bytes(archive.stdout)
+        with tarfile.open(tmp) as tar:
+            tar.extractall(where, filter='data')
+        tmp.unlink()
+    return where
+
+
+def bag_digest(bag: Path) -> str:
+    sha = hashlib.sha256()
+    for path in sorted(p for p in bag.rglob('*') if p.is_file()):
+        sha.update(path.relative_to(bag).as_posix().encode())
+        sha.update(path.read_bytes())
+    return sha.hexdigest()
+
+
+def make_bags(name: str, proto: dict) -> dict[str, Path]:
+    """Every sequence's bag, made by the generator commit; refused when its bytes differ
+    from the digest kept in the campaign."""
+    source = generator(proto['generator']['commit'])
+    bags_dir = CACHE / name / 'bags'
+    digests_file = _dir(name) / 'digests.json'
+    digests = json.loads(digests_file.read_text()) if digests_file.exists() else {}
+    bags = {}
+    for seq, spec in proto['sequences'].items():
+        bag = bags_dir / seq
+        if not bag.exists():
+            tmp = bags_dir / f'.{seq}.partial'
+            shutil.rmtree(tmp, ignore_errors=True)
+            cmd = [sys.executable, '-m', 'lidartune_ros', 'simulate', str(tmp),
+                   '--sensor', proto['sensor'], '--scene', spec.get('scene', 'urban'),
+                   '--frames', str(spec['frames']), '--seed', str(spec.get('seed', 0))]
+            if spec.get('trajectory'):
+                cmd += ['--trajectory', str(_trajectory(spec['trajectory'])),
+                        '--start', str(spec.get('start', 0))]
+            tmp.parent.mkdir(parents=True, exist_ok=True)
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL,
+                           env={**os.environ, 'PYTHONPATH': str(source)})
+            tmp.rename(bag)
+        digest = bag_digest(bag)
+        if seq in digests and digests[seq] != digest:
+            raise CampaignError(f'sequence {seq}: the regenerated bag {bag} differs from the '
+                                f'campaign\'s digest ({digest[:12]} != {digests[seq][:12]}); '
+                                f'no trial was run')
+        digests[seq] = digest
+        bags[seq] = bag
+    digests_file.write_text(json.dumps(digests, indent=1, sort_keys=True) + '\n')
+    return bags
+
+
+def _trajectory(file: str) -> Path:
+    path = Path(file)
+    return path if path.is_absolute() else ROOT.parent / 'shared' / 'data' / \
+        'kitti_trajectories' / path
+
+
+# -- arms ---------------------------------------------------------------------------------
+def journal(name: str, arm: str) -> Path:
+    return _dir(name) / f'{arm}.journal'
+
+
+def arm_config(name: str, proto: dict, arm: str, bags: dict[str, Path]) -> dict:
+    spec = proto['arms'][arm]
+    sampler = {'type': 'tpe', 'seed': int(spec.get('seed', proto['seed'])),
+               'n_startup_trials': int(proto.get('n_startup_trials', 8))}
+    return {'study': {'name': f'{name}_{arm}', 'n_trials': int(spec['trials']),
+                      'sampler': sampler, 'pruner': proto.get('pruner', {'type': 'none'}),
+                      'max_consecutive_fails': 0},
+            'target': {'node': '/kiss_icp_node', 'mode': 'live', 'command': NODE},
+            'parameters': proto['space'], 'fixed': proto.get('fixed', {}),
+            'data': {'train': [str(bags[s]) for s in proto['train']],
+                     'test': [str(bags[s]) for s in proto['test']]},
+            'augmentation': {'copies': int(spec.get('copies', 0)),
+                             'seed': int(spec.get('seed', proto['seed']))},
+            'objective': {'metric': 'kitti', 'lengths': proto['lengths'],
+                          'aggregate': proto.get('aggregate', 'mean')},
+            'replay': {'scan_timeout_s': float(proto.get('scan_timeout_s', 10.0))}}
+
+
+def load(name: str, arm: str) -> optuna.Study | None:
+    path = journal(name, arm)
+    if not path.exists():
+        return None
+    storage = optuna.storages.JournalStorage(
+        optuna.storages.journal.JournalFileBackend(str(path)))
+    try:
+        return optuna.load_study(study_name=f'{name}_{arm}', storage=storage)
+    except KeyError:
+        return None
+
+
+def repair(study: optuna.Study | None) -> int:
+    """Fail the trials a killed run left RUNNING (no reason: not counted, so drawn again);
+    a queued one (the baseline) is queued again. Returns how many."""
+    if study is None:
+        return 0
+    killed = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+    for trial in killed:
+        study._storage.set_trial_state_values(  # noqa: SLF001 - no public way to fail it
+            trial._trial_id, optuna.trial.TrialState.FAIL)  # noqa: SLF001
+        if trial.user_attrs.get('baseline') or trial.user_attrs.get('warm_start'):
+            study.enqueue_trial(trial.params, user_attrs={
+                k: v for k, v in trial.user_attrs.items() if k in ('baseline', 'warm_start')})
+    return len(killed)
+
+
+def counted(study: optuna.Study | None) -> int:
+    from lidartune_ros.tuning.workers import counted_trials
+    return 0 if study is None else counted_trials(study.get_trials(deepcopy=False))
+
+
+def state(name: str) -> dict:
+    path = _dir(name) / 'state.json'
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def add_wall(name: str, arm: str, seconds: float) -> None:
+    st = state(name)
+    st.setdefault(arm, {'wall_s': 0.0})
+    st[arm]['wall_s'] = round(st[arm]['wall_s'] + seconds, 1)
+    (_dir(name) / 'state.json').write_text(json.dumps(st, indent=1, sort_keys=True) + '\n')
+
+
+def results_dir(name: str, arm: str) -> Path:
+    return _dir(name) / 'results' / arm
+
+
+def advance(name: str, budget_min: float, workers: int = 1) -> None:
+    proto = protocol(name)
+    deadline = time.monotonic() + 60.0 * budget_min
+    bags = make_bags(name, proto)
+    for arm in proto['arms']:
+        if (results_dir(name, arm) / 'summary.json').exists():
+            continue
+        left = (deadline - time.monotonic()) / 60.0
+        if left <= 0:
+            break
+        if repair(load(name, arm)):
+            print(f'{arm}: trials a killed run left behind are drawn again')
+        run_dir = CACHE / name / 'runs' / arm
+        run_dir.mkdir(parents=True, exist_ok=True)
+        config = run_dir / 'config.yaml'
+        config.write_text(yaml.safe_dump(arm_config(name, proto, arm, bags), sort_keys=False))
+        cmd = [str(Path(sys.executable).parent / 'lidartune'), 'tune', str(config),
+               '--out', str(run_dir), '--storage', f'journal:///{journal(name, arm)}',
+               '--timeout-min', f'{max(left, 0.01):.2f}', '--workers', str(workers)]
+        print(f'{arm}: {counted(load(name, arm))}/{proto["arms"][arm]["trials"]} trials, '
+              f'{left:.0f} min left', flush=True)
+        start = time.monotonic()
+        proc = subprocess.Popen(cmd, stdout=open(run_dir / 'tune.log', 'ab'),
+                                stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            code = proc.wait()
+        except KeyboardInterrupt:  # pass it on: the running trial is drawn again next time
+            proc.send_signal(signal.SIGINT)
+            proc.wait()
+            raise
+        finally:
+            add_wall(name, arm, time.monotonic() - start)
+        if code != 0:
+            raise CampaignError(f'{arm}: lidartune tune exited {code}; see {run_dir}/tune.log')
+        summary = json.loads((run_dir / 'summary.json').read_text())
+        if counted(load(name, arm)) >= int(proto['arms'][arm]['trials']) and \
+                summary.get('evaluated', True):
+            keep = results_dir(name, arm)
+            keep.mkdir(parents=True, exist_ok=True)
+            for file in ('summary.json', 'summary.md', 'trials.csv', 'best_params.yaml'):
+                shutil.copy2(run_dir / file, keep / file)
+            print(f'{arm}: evaluated', flush=True)
+
+
+# -- status and table -----------------------------------------------------------------------
+def status(name: str) -> dict:
+    proto, st = protocol(name), state(name)
+    arms = {}
+    for arm, spec in proto['arms'].items():
+        study = load(name, arm)
+        done = 0 if study is None else sum(
+            t.state in (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+            for t in study.get_trials(deepcopy=False))
+        arms[arm] = {'complete': done, 'trials': int(spec['trials']),
+                     'evaluated': (results_dir(name, arm) / 'summary.json').exists(),
+                     'wall_s': st.get(arm, {}).get('wall_s', 0.0)}
+    spent = [a['wall_s'] / a['complete'] for a in arms.values() if a['complete']]
+    per_trial = sum(spent) / len(spent) if spent else None
+    left = sum(a['trials'] - a['complete'] for a in arms.values())
+    sittings = None if per_trial is None else round(left * per_trial / 60 / SITTING_MIN, 1)
+    return {'arms': arms, 'sittings_left': sittings}
+
+
+def _rows(name: str, arm: str) -> dict[str, tuple[float, float]]:
+    summary = json.loads((results_dir(name, arm) / 'summary.json').read_text())
+    return {row[0]: (row[2], row[3]) for row in summary['rows']}
+
+
+def _mean(values: list) -> float:
+    finite = [v for v in values if v is not None]
+    return sum(finite) / len(finite) if finite else float('nan')
+
+
+def table(name: str) -> str:
+    """Per-sequence KITTI errors [%] in the paper's layout; changes in points and relative."""
+    proto, st = protocol(name), status(name)
+    evaluated = [arm for arm, a in st['arms'].items() if a['evaluated']]
+    partial = len(evaluated) < len(st['arms'])
+    seqs = [*proto['train'], *proto['test']]
+    lines = [f'### Campaign {name}{" (partial)" if partial else ""}: KITTI error [%] over '
+             f'{", ".join(str(x) for x in proto["lengths"])} m',
+             '', f'| arm | {" | ".join(seqs)} | train avg. | test avg. | train change | '
+             f'test change | gap | wall |', '|---' * (len(seqs) + 7) + '|']
+    base = None
+    for arm in evaluated:
+        rows = _rows(name, arm)
+        if base is None:
+            base = {s: rows[f'kitti{s}' if f'kitti{s}' in rows else s][0] for s in seqs
+                    if (f'kitti{s}' in rows or s in rows)}
+            lines.append(_line('baseline', seqs, base, None, proto, None))
+        best = {s: rows[f'kitti{s}' if f'kitti{s}' in rows else s][1] for s in seqs
+                if (f'kitti{s}' in rows or s in rows)}
+        lines.append(_line(arm, seqs, best, base, proto, st['arms'][arm]['wall_s']))
+    for arm in st['arms']:
+        if arm not in evaluated:
+            a = st['arms'][arm]
+            lines.append(f'| {arm} | ' + ' | '.join('' for _ in seqs) +
+                         f' | {a["complete"]}/{a["trials"]} trials | | | | | '
+                         f'{a["wall_s"] / 3600:.1f} h |')
+    lines += ['', 'Averages: the plain mean of the per-sequence errors; changes: absolute in '
+              'points (the paper\'s), then relative; gap: test change minus train change.']
+    text = '\n'.join(lines) + '\n'
+    (_dir(name) / 'table.md').write_text(text)
+    return text
+
+
+def _line(arm: str, seqs: list[str], values: dict, base: dict | None, proto: dict,
+          wall_s: float | None) -> str:
+    cells = [f'{values[s]:.2f}' if values.get(s) is not None else 'FAIL' for s in seqs]
+    train = _mean([values.get(s) for s in proto['train']])
+    test = _mean([values.get(s) for s in proto['test']])
+    if base is None:
+        return f'| {arm} | {" | ".join(cells)} | {train:.2f} | {test:.2f} | | | | |'
+    b_train = _mean([base.get(s) for s in proto['train']])
+    b_test = _mean([base.get(s) for s in proto['test']])
+    d_train, d_test = train - b_train, test - b_test
+    return (f'| {arm} | {" | ".join(cells)} | {train:.2f} | {test:.2f} | '
+            f'{d_train:+.2f} ({100 * d_train / b_train:+.1f} %) | '
+            f'{d_test:+.2f} ({100 * d_test / b_test:+.1f} %) | {d_test - d_train:+.2f} | '
+            f'{(wall_s or 0) / 3600:.1f} h |')
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    sub = parser.add_subparsers(dest='verb', required=True)
+    p = sub.add_parser('init', help='write the protocol of a new campaign')
+    p.add_argument('name')
+    p.add_argument('--protocol', type=Path, required=True)
+    p = sub.add_parser('advance', help='run trials until the budget is spent')
+    p.add_argument('name')
+    p.add_argument('--budget-min', type=float, required=True)
+    p.add_argument('--workers', type=int, default=1)
+    p = sub.add_parser('status', help='per arm: trials done, evaluated, wall time')
+    p.add_argument('name')
+    p.add_argument('--json', action='store_true')
+    p = sub.add_parser('table', help='write and print the results table')
+    p.add_argument('name')
+    args = parser.parse_args()
+    try:
+        if args.verb == 'init':
+            init(args.name, args.protocol)
+        elif args.verb == 'advance':
+            if not args.budget_min > 0:
+                raise CampaignError(f'--budget-min: must be > 0, got {args.budget_min}')
+            advance(args.name, args.budget_min, args.workers)
+        elif args.verb == 'status':
+            st = status(args.name)
+            if args.json:
+                print(json.dumps({'arms': st['arms']}))
+            else:
+                for arm, a in st['arms'].items():
+                    print(f'{arm:12s} {a["complete"]:4d}/{a["trials"]} trials  '
+                          f'{"evaluated" if a["evaluated"] else "not evaluated":13s}  '
+                          f'{a["wall_s"] / 3600:.2f} h')
+                print(f'sittings left (about {SITTING_MIN} min each): '
+                      f'{st["sittings_left"] if st["sittings_left"] is not None else "unknown"}')
+        else:
+            print(table(args.name), end='')
+    except CampaignError as err:
+        print(f'campaign: error: {err}', file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
