@@ -128,7 +128,7 @@ def make_bags(name: str, proto: dict) -> dict[str, Path]:
     for seq, spec in proto['sequences'].items():
         bag = bags_dir / seq
         if not bag.exists():
-            tmp = bags_dir / f'.{seq}.partial'
+            tmp = bags_dir / '.partial' / seq  # its name is the sequence's
             shutil.rmtree(tmp, ignore_errors=True)
             cmd = [sys.executable, '-m', 'lidartune_ros', 'simulate', str(tmp),
                    '--sensor', proto['sensor'], '--scene', spec.get('scene', 'urban'),
