@@ -1,0 +1,106 @@
+"""A campaign keeps its whole state in its folder: stopped by its budget and advanced again in
+a new process, it ends with the trials of an uninterrupted run; other bytes are refused.
+And ``tune --timeout-min``, which it is built on."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import optuna
+import pytest
+import yaml
+
+from conftest import NODE_COMMAND, ROOT, cli
+
+pytestmark = pytest.mark.slow
+
+CAMPAIGN = ROOT / 'benchmarks' / 'campaign.py'
+PROTOCOL = {
+    'generator': {'commit': 'HEAD'}, 'sensor': 'vlp16',
+    'sequences': {'a': {'frames': 20, 'scene': 'urban', 'seed': 1},
+                  'b': {'frames': 20, 'scene': 'urban', 'seed': 2}},
+    'train': ['a'], 'test': ['b'], 'arms': {'tuned': {'copies': 0, 'trials': 3}},
+    'seed': 0, 'n_startup_trials': 1,
+    'space': {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0},
+              'adaptive_threshold.initial_threshold': {'type': 'float', 'low': 0.5,
+                                                       'high': 4.0, 'log': True}},
+    'fixed': {'data.max_range': 100.0}, 'lengths': [5, 10]}
+
+
+def campaign(tmp: Path, *args: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, 'LIDARTUNE_CAMPAIGNS': str(tmp / 'campaigns'),
+           'LIDARTUNE_CAMPAIGN_CACHE': str(tmp / 'cache')}
+    return subprocess.run([sys.executable, str(CAMPAIGN), *args], capture_output=True,
+                          text=True, env=env, timeout=600)
+
+
+def trials(tmp: Path, name: str) -> list[tuple[dict, float]]:
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(
+        str(tmp / 'campaigns' / name / 'tuned.journal')))
+    study = optuna.load_study(study_name=f'{name}_tuned', storage=storage)
+    return [(t.params, t.value) for t in study.trials
+            if t.state == optuna.trial.TrialState.COMPLETE]
+
+
+def test_a_campaign_stopped_by_its_budget_resumes_to_the_same_trials(tmp_path):
+    (tmp_path / 'protocol.yaml').write_text(yaml.safe_dump(PROTOCOL))
+    for name in ('whole', 'stepped'):
+        done = campaign(tmp_path, 'init', name, '--protocol', str(tmp_path / 'protocol.yaml'))
+        assert done.returncode == 0, done.stderr
+    whole = campaign(tmp_path, 'advance', 'whole', '--budget-min', '10')
+    assert whole.returncode == 0, whole.stderr
+    status = json.loads(campaign(tmp_path, 'status', 'whole', '--json').stdout)
+    assert status == {'arms': {'tuned': {'complete': 3, 'trials': 3, 'evaluated': True,
+                                         'wall_s': status['arms']['tuned']['wall_s']}}}
+    # the same campaign a trial at a time: each advance in a process of its own, its budget
+    # over before its first trial ends (a warm-up advance makes the bags)
+    assert campaign(tmp_path, 'advance', 'stepped', '--budget-min', '0.001').returncode == 0
+    stops = []
+    for _ in range(6):
+        step = campaign(tmp_path, 'advance', 'stepped', '--budget-min', '0.02')
+        assert step.returncode == 0, step.stderr
+        stops.append(json.loads(campaign(tmp_path, 'status', 'stepped', '--json').stdout)
+                     ['arms']['tuned'])
+        if stops[-1]['evaluated']:
+            break
+    assert stops[0]['complete'] < 3  # it did stop before the end
+    assert stops[-1]['evaluated']
+    assert trials(tmp_path, 'stepped') == trials(tmp_path, 'whole')
+    table = campaign(tmp_path, 'table', 'stepped')
+    assert table.returncode == 0 and '| tuned |' in table.stdout and 'partial' not in table.stdout
+
+    # a generator that makes other bytes: refused, naming the sequence, before any trial
+    digests = tmp_path / 'campaigns' / 'stepped' / 'digests.json'
+    stored = json.loads(digests.read_text())
+    digests.write_text(json.dumps({**stored, 'b': '0' * 64}))
+    refused = campaign(tmp_path, 'advance', 'stepped', '--budget-min', '1')
+    assert refused.returncode == 2
+    assert refused.stderr.count('\n') == 1 and 'sequence b' in refused.stderr
+
+
+def test_tune_timeout_starts_no_trial_after_it_and_writes_the_outputs(tmp_path, small_bag,
+                                                                       test_bag):
+    cfg = {'study': {'name': 'timeout', 'n_trials': 50,
+                     'sampler': {'type': 'tpe', 'seed': 0, 'n_startup_trials': 2}},
+           'target': {'node': '/kiss_icp_node', 'mode': 'live', 'command': NODE_COMMAND},
+           'parameters': PROTOCOL['space'], 'fixed': {'data.max_range': 100},
+           'data': {'train': [str(small_bag)], 'test': [str(test_bag)]},
+           'objective': {'metric': 'kitti', 'lengths': [5, 10]}}
+    config, out = tmp_path / 'cfg.yaml', tmp_path / 'out'
+    config.write_text(yaml.safe_dump(cfg))
+    result = cli('tune', str(config), '--out', str(out), '--timeout-min', '0.05')
+    assert result.returncode == 0, result.stderr[-3000:]
+    study = optuna.load_study(study_name='timeout', storage=f'sqlite:///{out / "study.db"}')
+    states = [t.state for t in study.trials]
+    assert 1 <= len(states) < 50 and set(states) == {optuna.trial.TrialState.COMPLETE}
+    for name in ('trials.csv', 'best_params.yaml', 'summary.md', 'report.html'):
+        assert (out / name).is_file(), name
+    # resumed by the same command: more trials, the first ones kept
+    again = cli('tune', str(config), '--out', str(out), '--timeout-min', '0.05')
+    assert again.returncode == 0, again.stderr[-3000:]
+    study = optuna.load_study(study_name='timeout', storage=f'sqlite:///{out / "study.db"}')
+    assert len(study.trials) > len(states)
+    bad = cli('tune', str(config), '--out', str(out), '--timeout-min', '-1')
+    assert bad.returncode == 2 and bad.stderr.strip().count('\n') == 0, bad.stderr
