@@ -81,7 +81,7 @@ def test_every_return_lies_on_the_static_world(scene):
 def test_motion_during_the_sweep_distorts_the_cloud():
     """Without the per-point firing poses (no deskew) the sweep does not fit the world."""
     rng = np.random.default_rng(3)
-    path = car_path(1.0, 15.0, rng)
+    path = car_path(1.0, 15.0, rng, from_rest_s=0.0)  # at speed from the start
     world = make_world('urban', path.xy, rng)
     cloud = scan(replace(SCANNERS['vlp16'], range_noise=0.0, dropout=0.0), world, path, 0.5,
                  np.random.default_rng(0))

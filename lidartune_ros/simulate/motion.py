@@ -10,6 +10,8 @@ from scipy.spatial.transform import Rotation
 from lidartune_ros.data.kitti import camera_to_lidar
 from lidartune_ros.data.trajectory import read_kitti
 
+FROM_REST_S = 2.0  # s: generated paths start standing and reach their speed in this time
+
 # KITTI odometry calibration Tr (velodyne -> left camera), sequence 00.
 KITTI_TR = np.array([
     [4.276802385584e-04, -9.999672484946e-01, -8.084491683471e-03, -1.198459927713e-02],
@@ -52,8 +54,11 @@ class PlanarPath:
 
 
 def car_path(duration_s: float, speed: float, rng: np.random.Generator,
-             turn_rate: float = 0.12, dt: float = 0.01) -> PlanarPath:
-    """A smooth car-like path: constant-ish speed, yaw rate a sum of random sinusoids."""
+             turn_rate: float = 0.12, dt: float = 0.01,
+             from_rest_s: float = FROM_REST_S) -> PlanarPath:
+    """A smooth car-like path: from rest up to speed over ``from_rest_s`` (a recording that
+    starts with the vehicle standing, as most do: an odometry's first sweeps are then not
+    distorted), then constant-ish speed; yaw rate a sum of random sinusoids."""
     t = np.arange(0.0, duration_s + 1.0, dt)
     freq = rng.uniform(0.02, 0.12, 3)
     phase = rng.uniform(0, 2 * np.pi, 3)
@@ -61,6 +66,8 @@ def car_path(duration_s: float, speed: float, rng: np.random.Generator,
     yaw_rate = (amp[:, None] * np.sin(2 * np.pi * freq[:, None] * t + phase[:, None])).sum(0)
     yaw = np.cumsum(yaw_rate) * dt
     v = speed * (1.0 + 0.1 * np.sin(2 * np.pi * rng.uniform(0.02, 0.05) * t))
+    if from_rest_s > 0:  # a half-cosine: the acceleration has no jump
+        v *= 0.5 - 0.5 * np.cos(np.pi * np.minimum(t / from_rest_s, 1.0))
     x = np.cumsum(v * np.cos(yaw)) * dt
     y = np.cumsum(v * np.sin(yaw)) * dt
     return PlanarPath(t, x - x[0], y - y[0], yaw - yaw[0])
@@ -73,7 +80,7 @@ def handheld_path(duration_s: float, rng: np.random.Generator, speed: float = 1.
     (+-1.5 cm, ~2 m/s^2): the 6-DoF motion where an IMU carries information."""
     t = np.arange(0.0, duration_s + 1.0, dt)
     step_hz, phase = rng.uniform(1.6, 2.0), rng.uniform(0, 2 * np.pi, 4)
-    heading = car_path(duration_s, speed, rng, turn_rate=0.5, dt=dt)
+    heading = car_path(duration_s, speed, rng, turn_rate=0.5, dt=dt, from_rest_s=0.0)
     swing = 0.15 * np.sin(2 * np.pi * 0.4 * t + phase[0])
     pitch = 0.05 * np.sin(2 * np.pi * step_hz * t + phase[1])
     roll = 0.04 * np.sin(np.pi * step_hz * t + phase[2])
