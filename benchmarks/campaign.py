@@ -281,9 +281,12 @@ def status(name: str) -> dict:
         done = 0 if study is None else sum(
             t.state in (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
             for t in study.get_trials(deepcopy=False))
+        ran = 0.0 if study is None else sum(  # the trials of a run still going, too
+            (t.datetime_complete - t.datetime_start).total_seconds()
+            for t in study.get_trials(deepcopy=False) if t.datetime_complete and t.datetime_start)
         arms[arm] = {'complete': done, 'trials': int(spec['trials']),
                      'evaluated': (results_dir(name, arm) / 'summary.json').exists(),
-                     'wall_s': st.get(arm, {}).get('wall_s', 0.0)}
+                     'wall_s': round(max(st.get(arm, {}).get('wall_s', 0.0), ran), 1)}
     spent = [a['wall_s'] / a['complete'] for a in arms.values() if a['complete']]
     per_trial = sum(spent) / len(spent) if spent else None
     left = sum(a['trials'] - a['complete'] for a in arms.values())
