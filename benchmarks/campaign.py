@@ -287,10 +287,12 @@ def status(name: str) -> dict:
         arms[arm] = {'complete': done, 'trials': int(spec['trials']),
                      'evaluated': (results_dir(name, arm) / 'summary.json').exists(),
                      'wall_s': round(max(st.get(arm, {}).get('wall_s', 0.0), ran), 1)}
-    spent = [a['wall_s'] / a['complete'] for a in arms.values() if a['complete']]
-    per_trial = sum(spent) / len(spent) if spent else None
-    left = sum(a['trials'] - a['complete'] for a in arms.values())
-    sittings = None if per_trial is None else round(left * per_trial / 60 / SITTING_MIN, 1)
+    runs = {arm: 1 + int(spec.get('copies', 0)) for arm, spec in proto['arms'].items()}
+    spent = [a['wall_s'] / (a['complete'] * runs[arm]) for arm, a in arms.items()
+             if a['complete']]  # per training run of a trial
+    per_run = sum(spent) / len(spent) if spent else None
+    left = sum((a['trials'] - a['complete']) * runs[arm] for arm, a in arms.items())
+    sittings = None if per_run is None else round(left * per_run / 60 / SITTING_MIN, 1)
     return {'arms': arms, 'sittings_left': sittings}
 
 
