@@ -1,4 +1,11 @@
-"""Issue 26: why a reversed copy scores worse than its original, with KISS-ICP's defaults.
+"""Reversed and perturbed copies, scored against their own truth (issues 26 and 37).
+
+``--copies``: every augmentation model x forward / reversed x each perturbation alone and
+all together (``lidartune augment --copies 2 --seed S``: copy 0 forward, copy 1 reversed),
+in-process KISS-ICP with deskew off, RPE [m] against the copy's own ground truth, and its
+ratio to the same copy without the rigid perturbation (median over ``--seeds``).
+
+Without ``--copies``, why a reversed copy scores worse than its original (issue 26):
 
 On the README demo's ``train_urban`` (VLP-16, urban, seed 11), in-process ``KissICP``, no
 perturbation, deskew off and on, KITTI error over 10-40 m:
@@ -9,16 +16,20 @@ perturbation, deskew off and on, KITTI error over 10-40 m:
 - the reversed copy with its ground truth not shifted by a sweep.
 
     python benchmarks/reversal.py [--frames 80]
+    python benchmarks/reversal.py --copies [--frames 80] [--seeds 0 1 2]
 """
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 from kiss_icp.kiss_icp import KissICP
 
+from lidartune_ros.config import AUGMENT_MODELS, AugmentConfig
 from lidartune_ros.data import pointcloud
-from lidartune_ros.data.augment import reverse
+from lidartune_ros.data.augment import augmented_copy, reverse
 from lidartune_ros.data.trajectory import Trajectory
+from lidartune_ros.metrics import evaluate
 from lidartune_ros.metrics.kitti import kitti_rte
 from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
 from lidartune_ros.simulate import simulate
@@ -42,11 +53,45 @@ def error(gt: Trajectory, est: Trajectory, from_end: bool = False) -> float:
     return kitti_rte([(gt, est)], LENGTHS).value
 
 
+PERTURBATIONS = {'none': dict(range_noise=0.0, trans_noise=0.0, rot_noise_deg=0.0),
+                 'range': dict(trans_noise=0.0, rot_noise_deg=0.0),
+                 'translation': dict(range_noise=0.0, rot_noise_deg=0.0),
+                 'rotation': dict(range_noise=0.0, trans_noise=0.0), 'all': {}}
+
+
+def copies_table(seq, seeds: list[int]) -> None:
+    """RPE of each copy against its own truth, and ÷ the copy without the rigid part."""
+    print(f'{len(seq)} VLP-16 urban scans, KISS-ICP deskew off, RPE [m] (median of seeds '
+          f'{seeds}); in brackets: ÷ the same copy without its rigid perturbation')
+    print(f'| model | copy | {" | ".join(PERTURBATIONS)} |')
+    print('|---|---|' + '---:|' * len(PERTURBATIONS))
+
+    def rpe(cfg: AugmentConfig, copy: int) -> float:
+        copy_seq = augmented_copy(seq, cfg, copy)
+        return evaluate('rpe', copy_seq.gt, odometry(copy_seq, False)).value
+    for model in AUGMENT_MODELS:
+        for copy in (0, 1):
+            cells = []
+            for knobs in PERTURBATIONS.values():
+                cfgs = [AugmentConfig(copies=2, seed=s, model=model, **knobs) for s in seeds]
+                with_rigid = np.median([rpe(c, copy) for c in cfgs])
+                without = np.median([rpe(replace(c, trans_noise=0.0, rot_noise_deg=0.0), copy)
+                                     for c in cfgs])
+                cells.append(f'{with_rigid:.4f} ({with_rigid / without:.2f})')
+            print(f'| {model} | {"reversed" if copy else "forward"} | {" | ".join(cells)} |',
+                  flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument('--frames', type=int, default=80)
+    parser.add_argument('--copies', action='store_true')
+    parser.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2])
     args = parser.parse_args()
     seq = simulate('vlp16', 'urban', args.frames, seed=11)
+    if args.copies:
+        copies_table(seq, args.seeds)
+        return
     rev = reverse(seq)
     unshifted = Trajectory(rev.stamps_ns, seq.gt.interpolate(seq.stamps_ns[::-1]).poses)
     print(f'{args.frames} VLP-16 urban scans (the demo\'s train_urban), KITTI error [%]')

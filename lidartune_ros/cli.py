@@ -16,14 +16,16 @@ LOG = logging.getLogger('lidartune')
 
 def _simulate(args: argparse.Namespace) -> int:
     from lidartune_ros.data.bag import write_sequence
-    from lidartune_ros.simulate import simulate
+    from lidartune_ros.simulate import FROM_REST_S, simulate
     if args.trajectory and not Path(args.trajectory).is_file():
         raise LidartuneError(f'--trajectory {args.trajectory}: no such file')
     try:
         seq = simulate(args.sensor, args.scene, args.frames, trajectory=args.trajectory,
                        start=args.start, seed=args.seed, name=Path(args.out).name,
                        lazy=True,  # ray-cast as written: constant memory
-                       motion=args.motion, imu_rate=args.imu_rate, imu_model=args.imu_model)
+                       motion=args.motion,
+                       from_rest_s=FROM_REST_S if args.from_rest_s is None else args.from_rest_s,
+                       imu_rate=args.imu_rate, imu_model=args.imu_model)
     except ValueError as err:
         raise LidartuneError(str(err)) from None
     write_sequence(args.out, seq, storage=args.storage)
@@ -199,6 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
     p.add_argument('--motion', choices=['car', 'handheld'], default='car',
                    help='a car on the terrain, or a walker\'s 6-DoF gait (default: car)')
+    p.add_argument('--from-rest-s', type=float, metavar='S',
+                   help='the car starts standing and reaches its speed in S seconds; 0: at '
+                        'speed from the first sweep (default: 2)')
     p.add_argument('--imu-rate', type=float, default=0.0, metavar='HZ',
                    help='also write /imu at this rate (angular velocity and specific force '
                         'of the motion, noise of --imu-model) and the LiDAR-IMU mount on '

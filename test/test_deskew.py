@@ -6,6 +6,7 @@ import pytest
 
 import lidartune_ros.simulate as simulator
 from lidartune_ros.data import pointcloud
+from lidartune_ros.data.deskew import deskew
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.metrics import evaluate
 from lidartune_ros.metrics.drift import register
@@ -13,14 +14,7 @@ from lidartune_ros.simulate import SCANNERS, simulate
 
 
 def deskewed(seq, i: int) -> np.ndarray:
-    """Scan ``i``'s points moved from their firing times (``stamp + t``) to the sweep end by
-    the ground truth, interpolated."""
-    cloud = seq.clouds[i]
-    times = seq.stamps_ns[i] + np.round(cloud['t'].astype(np.float64) * 1e9).astype(np.int64)
-    stamps, index = np.unique(times, return_inverse=True)
-    moves = (np.linalg.inv(seq.gt.poses[i]) @ seq.gt.interpolate(stamps).poses)[index]
-    xyz = pointcloud.xyz(cloud).astype(np.float64)
-    return np.einsum('nij,nj->ni', moves[:, :3, :3], xyz) + moves[:, :3, 3]
+    return deskew(seq.clouds[i], int(seq.stamps_ns[i]), seq.gt)
 
 
 def test_a_deskewed_sweep_is_the_sweep_taken_standing_still(monkeypatch):
@@ -45,11 +39,11 @@ def test_a_deskewed_sweep_is_the_sweep_taken_standing_still(monkeypatch):
         assert np.linalg.norm(raw[:3, 3]) > 0.3 * speed * 0.1  # a good part of the smear
 
 
-def kiss_rpe(seq, deskew: bool, truth: bool = False) -> float:
+def kiss_rpe(seq, own_deskew: bool, truth: bool = False) -> float:
     from kiss_icp.kiss_icp import KissICP
 
     from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
-    values = {**{n: t.default for n, t in TUNABLES.items()}, 'data.deskew': deskew,
+    values = {**{n: t.default for n, t in TUNABLES.items()}, 'data.deskew': own_deskew,
               'registration.max_num_threads': 1}
     odometry, poses = KissICP(kiss_config(values)), []
     for i, cloud in enumerate(seq.clouds):
@@ -67,9 +61,15 @@ def test_deskew_helps_kiss_icp_on_a_drive_from_rest(seed):
     ones (measured, seed 11: RPE 0.0239 and 0.0264 against 0.0304 m)."""
     seq = simulate('vlp16', 'urban', 80, seed=seed)
     assert np.linalg.norm(seq.gt.positions[1] - seq.gt.positions[0]) < 0.1  # from rest
-    raw = kiss_rpe(seq, deskew=False)
-    assert kiss_rpe(seq, deskew=False, truth=True) < raw
-    assert kiss_rpe(seq, deskew=True) < raw
+    raw = kiss_rpe(seq, own_deskew=False)
+    assert kiss_rpe(seq, own_deskew=False, truth=True) < raw
+    assert kiss_rpe(seq, own_deskew=True) < raw
+
+
+def test_without_per_point_times_a_cloud_is_not_moved(small_seq):
+    cloud = small_seq.clouds[3][['x', 'y', 'z']]
+    np.testing.assert_array_equal(deskew(cloud, int(small_seq.stamps_ns[3]), small_seq.gt),
+                                  pointcloud.xyz(cloud).astype(np.float64))
 
 
 def test_the_scanners_time_field_runs_from_the_sweep_start_to_its_end():

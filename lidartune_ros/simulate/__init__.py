@@ -10,13 +10,19 @@ from lidartune_ros.data.imu import IMU_MODELS
 from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.simulate.imu import simulate_imu
-from lidartune_ros.simulate.motion import PlanarPath, car_path, handheld_path, kitti_path
+from lidartune_ros.simulate.motion import (
+    FROM_REST_S,
+    PlanarPath,
+    car_path,
+    handheld_path,
+    kitti_path,
+)
 from lidartune_ros.simulate.raycast import cast
 from lidartune_ros.simulate.scanner import SCANNERS, Scanner, beam_directions, measured_ranges
 from lidartune_ros.simulate.vehicle import on_the_vehicle, sensor_poses
 from lidartune_ros.simulate.world import SCENES, World, make_world
 
-__all__ = ['SCANNERS', 'SCENES', 'Scanner', 'scan', 'sensor_poses', 'simulate']
+__all__ = ['FROM_REST_S', 'SCANNERS', 'SCENES', 'Scanner', 'scan', 'sensor_poses', 'simulate']
 
 SCENE_SPEED = {'urban': 8.0, 'forest': 4.0, 'highway': 25.0, 'corridor': 1.5}
 MOTIONS = ('car', 'handheld')
@@ -75,11 +81,13 @@ class SimulatedClouds(LazyClouds):
 
 def simulate(sensor: str, scene: str, frames: int, *, trajectory: Path | str | None = None,
              start: int = 0, seed: int = 0, name: str | None = None,
-             lazy: bool = False, motion: str = 'car', imu_rate: float = 0.0,
+             lazy: bool = False, motion: str = 'car', from_rest_s: float = FROM_REST_S,
+             imu_rate: float = 0.0,
              imu_model: str = 'consumer-mems') -> Sequence:
     """Simulate ``frames`` sweeps at 10 Hz; deterministic for a seed. ``lazy``: each sweep
     is ray-cast when it is read (``lidartune simulate`` writes scan by scan), else now.
-    ``motion``: a car's, or a walker's (``handheld``); ``imu_rate`` > 0 adds an IMU of
+    ``motion``: a car's (standing at first, at its speed after ``from_rest_s``; 0: at
+    speed from the first sweep), or a walker's (``handheld``); ``imu_rate`` > 0 adds an IMU of
     ``imu_model`` at the LiDAR (frame ``imu``, its mount on /tf_static), from just after the
     first sweep's start (``IMU_LEAD_NS``: the path starts there) to the last scan."""
     if sensor not in SCANNERS:
@@ -90,6 +98,8 @@ def simulate(sensor: str, scene: str, frames: int, *, trajectory: Path | str | N
         raise ValueError(f'frames must be >= 1, but got {frames=}.')
     if motion not in MOTIONS:
         raise ValueError(f'motion must be one of {", ".join(MOTIONS)}, but got {motion!r}')
+    if not 0 <= from_rest_s < 1e6:
+        raise ValueError(f'from-rest-s must be a number of seconds >= 0, but got {from_rest_s}')
     if imu_model not in IMU_MODELS:
         raise ValueError(f'imu model must be one of {", ".join(IMU_MODELS)}, '
                          f'but got {imu_model!r}')
@@ -103,7 +113,7 @@ def simulate(sensor: str, scene: str, frames: int, *, trajectory: Path | str | N
     elif motion == 'handheld':
         path = handheld_path(duration, rng)
     else:
-        path = car_path(duration, SCENE_SPEED[scene], rng)
+        path = car_path(duration, SCENE_SPEED[scene], rng, from_rest_s=from_rest_s)
     world = make_world(scene, path.xy, rng, path.z if len(path.z) else None)
     ends = (np.arange(frames) + 1) * scanner.period_s
     clouds = SimulatedClouds(scanner, world, path, ends, seed)
