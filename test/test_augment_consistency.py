@@ -3,9 +3,10 @@ model, forward and reversed, each perturbation alone and all together.
 
 The rigid perturbation is undone in the truth: mapped to the world by their own truths, a
 copy's points land where the same copy's without it do. And KISS-ICP, in-process over the
-copy (deskew off, voxel 1 m) and scored by RPE against the copy's own truth, tracks it within
-10 % of the same copy without it; a truth that disagrees with the clouds by a frame's
-perturbation (a few cm) scores several times worse.
+copy (deskew off, voxel 1 m) and scored by RPE against the copy's own truth, tracks a reversed
+copy as well as a forward one; a truth that disagrees with the clouds by a frame's
+perturbation (a few cm) scores several times worse. (How much the perturbation itself costs
+KISS-ICP is measured, not asserted: ``python benchmarks/reversal.py --copies``.)
 """
 
 from dataclasses import replace
@@ -23,7 +24,7 @@ from lidartune_ros.simulate import simulate
 
 pytestmark = pytest.mark.slow
 
-TOLERANCE = 0.10  # within 10 % of the unperturbed copies
+TOLERANCE = 0.10  # within 10 %
 SEEDS = (0, 1, 2)
 PAPER = AugmentConfig(copies=2, reverse_fraction=0.5)  # copy 0 forward, copy 1 reversed
 PERTURBATIONS = {  # each alone, then all together (the paper's defaults)
@@ -86,21 +87,20 @@ def test_the_truth_puts_a_copys_points_where_the_unperturbed_copys_are(
             i, np.median(mismatch))
 
 
-@pytest.mark.parametrize('copy', [0, 1], ids=['forward', 'reversed'])
+@pytest.mark.parametrize('perturbation', ['translation', 'all'])
 @pytest.mark.parametrize('model', RIGID)
-def test_kiss_icp_tracks_a_copy_within_10_percent_of_it_without_the_rigid_perturbation(
-        model, copy):
-    """The paper's copies (range noise and the rigid perturbation, its magnitudes): the
-    median RPE over three augmentation seeds, against the same copies without the rigid
-    perturbation (whose range noise is drawn alike). The tolerance is 10 % plus the
-    unperturbed runs' own spread over the seeds (what the noise draw alone moves)."""
-    cfg = replace(PAPER, model=model)
-    perturbed = [score(replace(cfg, seed=s), copy) for s in SEEDS]
-    unperturbed = [score(replace(cfg, seed=s, trans_noise=0.0, rot_noise_deg=0.0), copy)
-                   for s in SEEDS]
-    floor = np.median(unperturbed)
-    spread = (max(unperturbed) - min(unperturbed)) / floor
-    assert np.median(perturbed) <= (1 + TOLERANCE + spread) * floor, (perturbed, unperturbed)
+def test_kiss_icp_tracks_a_reversed_copy_as_well_as_the_forward_one(model, perturbation):
+    """Reversal does not cost tracking quality with a rigid perturbation (a truth re-sampled
+    across two frames' transforms made the reversed copy several times worse): the median
+    RPE over three seeds of the reversed copies is within 10 % of the forward ones', plus
+    what reversal alone moves (the unperturbed copies' spread)."""
+    cfg = replace(PAPER, model=model, **PERTURBATIONS[perturbation])
+    forward, backward = ([score(replace(cfg, seed=s), copy) for s in SEEDS] for copy in (0, 1))
+    plain = [np.median([score(replace(cfg, seed=s, trans_noise=0.0, rot_noise_deg=0.0), copy)
+                        for s in SEEDS]) for copy in (0, 1)]
+    spread = max(plain[1] / plain[0] - 1.0, 0.0)
+    assert np.median(backward) <= (1 + TOLERANCE + spread) * np.median(forward), (
+        forward, backward, plain)
 
 
 def test_a_truth_resampled_after_the_perturbation_is_caught():

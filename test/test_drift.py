@@ -43,7 +43,7 @@ def test_only_a_loop_passes_the_loop_check(small_seq):
                     gt=Traj(small_seq.stamps_ns[:3], small_seq.gt.poses[:3]))  # 1.6 m
     check_loop(short)
     check_loop(replace(short, gt=None))
-    with pytest.raises(SequenceError, match=r'small: not a loop: its ground truth ends 2\d\.\d m '
+    with pytest.raises(SequenceError, match=r'small: not a loop: its ground truth ends \d+\.\d m '
                                             r'from its start \(objective.loop_max_gap_m = 5\)'):
         check_loop(small_seq)
     with pytest.raises(SequenceError, match=r'its last scan overlaps its first by \d+% '

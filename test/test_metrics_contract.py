@@ -15,7 +15,7 @@ OPTIONS = {'kitti': {'lengths': [1, 2, 4]}}  # the drive is ~6 m
 @pytest.fixture(scope='module')
 def drive():
     """8 sweeps, ~6 m: the last scan still overlaps the first (what drift registers)."""
-    return simulate('vlp16', 'urban', 8, seed=5, name='short')
+    return simulate('vlp16', 'urban', 8, seed=5, name='short', from_rest_s=0.0)  # at speed
 
 
 def _drifted(gt: Trajectory, metres: float) -> Trajectory:
