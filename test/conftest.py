@@ -139,3 +139,22 @@ def nodes_of_this_session() -> list[int]:
         if SESSION_MARK.encode() in environ:
             pids.append(int(pid))
     return pids
+
+
+# ``LIDARTUNE_SLOW_LIMIT_S`` (CI sets 60): a test that runs longer without a ``slow`` marker
+# fails the session, so ``./scripts/test --fast`` stays fast.
+SLOW_LIMIT_S = float(os.environ.get('LIDARTUNE_SLOW_LIMIT_S', '0') or 0)
+UNMARKED_SLOW: list[str] = []
+
+
+def pytest_runtest_logreport(report):
+    if (SLOW_LIMIT_S and report.when == 'call' and report.duration > SLOW_LIMIT_S
+            and 'slow' not in report.keywords):
+        UNMARKED_SLOW.append(f'{report.nodeid} ({report.duration:.0f} s)')
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if UNMARKED_SLOW:
+        print(f'\n{len(UNMARKED_SLOW)} tests took over {SLOW_LIMIT_S:g} s without a slow '
+              f'marker (mark them @pytest.mark.slow): ' + ', '.join(UNMARKED_SLOW))
+        session.exitstatus = 1

@@ -216,6 +216,7 @@ def _kiss_rpe(seq, deskew: bool) -> float:
     return evaluate('rpe', seq.gt, Trajectory(seq.stamps_ns, np.array(poses))).value
 
 
+@pytest.mark.slow
 def test_kiss_icp_deskews_smooth_copies_where_paper_copies_break_it():
     """With deskew, the paper's per-frame jumps break the constant-velocity model (measured
     here: RPE +16..37 %), the smooth perturbation does not (+4..10 %)."""
@@ -227,6 +228,7 @@ def test_kiss_icp_deskews_smooth_copies_where_paper_copies_break_it():
     assert np.median(smooth) < 1.15 * original < np.median(paper)
 
 
+@pytest.mark.slow
 def test_kiss_icp_tracks_an_augmented_copy_about_as_well_as_the_original():
     """Augmentation perturbs, it does not corrupt: the RPE grows by less than a fifth of the
     per-frame translation noise (measured: 1.85 -> 2.12 cm on this sequence).

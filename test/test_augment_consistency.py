@@ -22,8 +22,6 @@ from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.metrics import evaluate
 from lidartune_ros.simulate import simulate
 
-pytestmark = pytest.mark.slow
-
 TOLERANCE = 0.10  # within 10 %
 SEEDS = (0, 1, 2)
 PAPER = AugmentConfig(copies=2, reverse_fraction=0.5)  # copy 0 forward, copy 1 reversed
@@ -87,6 +85,7 @@ def test_the_truth_puts_a_copys_points_where_the_unperturbed_copys_are(
             i, np.median(mismatch))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('perturbation', ['translation', 'all'])
 @pytest.mark.parametrize('model', RIGID)
 def test_kiss_icp_tracks_a_reversed_copy_as_well_as_the_forward_one(model, perturbation):
@@ -103,6 +102,7 @@ def test_kiss_icp_tracks_a_reversed_copy_as_well_as_the_forward_one(model, pertu
         forward, backward, plain)
 
 
+@pytest.mark.slow
 def test_a_truth_resampled_after_the_perturbation_is_caught():
     """The check above can fail: reversing a perturbed copy (the order that mixed two
     frames' transforms in the reversed truth) scores several times worse."""

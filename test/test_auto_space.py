@@ -4,6 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 
 from lidartune_ros.config import TargetConfig
@@ -100,6 +101,7 @@ def test_inferred_from_the_bundled_node(ros_node, tmp_path):
         'type': 'float', 'low': 0.25, 'high': 4.0, 'log': True}  # x0.25..x4 around 1.0
 
 
+@pytest.mark.slow
 def test_tune_auto_against_a_running_node(tmp_path, small_bag):
     exe = str(Path(sys.executable).parent / NODE_COMMAND[0])
     node = subprocess.Popen([exe, *NODE_COMMAND[1:]], env=ros_environment(),

@@ -2,6 +2,7 @@
 
 import numpy as np
 import optuna
+import pytest
 import yaml
 from genz_icp.genz_icp import GenZICP
 
@@ -54,6 +55,7 @@ def test_genz_node_describes_its_space_and_tracks(ros_node, tmp_path, small_seq)
         target.stop()
 
 
+@pytest.mark.slow
 def test_tuner_tunes_genz_icp(tmp_path, small_bag, ros_node):
     cfg = {'study': {'name': 'genz', 'n_trials': 3, 'sampler': {'type': 'random', 'seed': 0}},
            'target': {'node': '/genz_icp_node', 'command': COMMAND,

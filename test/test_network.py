@@ -117,6 +117,7 @@ def _tune_config(tmp_path: Path, bag: Path, **target) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_a_started_node_keeps_off_the_users_domain_where_the_tuner_is_seen(
         tmp_path, small_bag, ros_node):
     """A robot stack on the user's domain (a node of the same name, a /points subscriber)

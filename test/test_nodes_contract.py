@@ -133,6 +133,7 @@ REPLAYS = {'lockstep window 1': ReplayConfig(window=1),
            'rate': ReplayConfig(mode='rate', rate=2.0)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('mode', ['live', 'respawn'])
 def test_every_mode_and_player_applies_the_values_on_a_clean_node(node, mode, seq_of,
                                                                  request):

@@ -112,6 +112,7 @@ def _trial_with_a_node(out: Path, tuner: subprocess.Popen,
     return None
 
 
+@pytest.mark.slow
 def test_node_killed_mid_trial_ten_times_fails_those_trials_and_the_study_goes_on(
         tmp_path, long_bag):
     out, kills = tmp_path / 'out', 10
@@ -174,6 +175,7 @@ def test_node_command_never_goes_through_a_shell(tmp_path):
     assert f'value; touch {marker}' in (tmp_path / 'echo.log').read_text()
 
 
+@pytest.mark.slow
 def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, small_bag):
     out = tmp_path / 'out'
     config = _config(tmp_path, small_bag, 2)
@@ -203,6 +205,7 @@ def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, small_bag):
     assert tuner.returncode == 0, log[-2000:]
 
 
+@pytest.mark.slow
 def test_tuner_killed_and_started_again_retries_the_stale_trial(tmp_path, small_bag):
     out, config = tmp_path / 'out', _config(tmp_path, small_bag, 4)
     tuner = _start_tuner(config, out)

@@ -46,6 +46,7 @@ def _ros2(install: Path, *command: str, timeout: float = 120) -> str:
     return out
 
 
+@pytest.mark.slow
 def test_ros2_run_the_tuner_with_workers_watch_and_stop_it(workspace, tmp_path, small_bag):
     config, out = tmp_path / 'tuner.yaml', tmp_path / 'out'
     config.write_text(yaml.safe_dump({

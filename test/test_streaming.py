@@ -129,6 +129,7 @@ def _peak_kb(tmp_path: Path, n_scans: int) -> int:
     return peak_kb('tune', str(config), '--out', str(tmp_path / f'out{n_scans}'))
 
 
+@pytest.mark.slow
 def test_the_tuners_memory_does_not_grow_with_the_sequence(tmp_path, ros_node):
     short, long = _peak_kb(tmp_path, 200), _peak_kb(tmp_path, 2000)
     assert long <= 1.10 * short, (short, long)  # 2,000 scans x 2 runs x 3 replays

@@ -41,6 +41,7 @@ def _trials(out: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow
 def test_live_mode_tunes_resumes_and_writes_loadable_best_params(tmp_path, small_bag, test_bag,
                                                                  ros_node):
     config, out = _config(tmp_path, small_bag, test_bag, 'live', 4), tmp_path / 'out'
@@ -80,6 +81,7 @@ def test_live_mode_tunes_resumes_and_writes_loadable_best_params(tmp_path, small
     assert len(study.trials) == 6 and [t.value for t in study.trials[:4]] == first_values
 
 
+@pytest.mark.slow
 def test_respawn_mode_through_the_ros_executable(tmp_path, small_bag, test_bag):
     """``ros2 run lidartune_ros tuner --ros-args -p config:=FILE`` in respawn mode."""
     config, out = _config(tmp_path, small_bag, test_bag, 'respawn', 3), tmp_path / 'out'
@@ -130,6 +132,7 @@ def kitti_layout(tmp_path_factory) -> Path:
                               KITTI_TR)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('timestamps', ['none', 'azimuth'])
 def test_a_kitti_sequence_imports_and_tunes_with_deskew_in_the_space(tmp_path, kitti_layout,
                                                                      timestamps):
@@ -152,6 +155,7 @@ def test_a_kitti_sequence_imports_and_tunes_with_deskew_in_the_space(tmp_path, k
     assert warned == (timestamps == 'none')
 
 
+@pytest.mark.slow
 def test_a_lidar_inertial_node_is_tuned_on_lidar_and_imu(tmp_path, imu_seq):
     """RKO-LIO on a simulated walk with a 200 Hz IMU, carried in lockstep (and played
     backwards in the reversed copy)."""

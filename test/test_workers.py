@@ -61,6 +61,7 @@ def _load(config: Path, storage: str) -> optuna.Study:
     return optuna.load_study(study_name=name, storage=driver_url(storage))
 
 
+@pytest.mark.slow
 def test_three_workers_share_one_study_exactly(tmp_path, small_bag, storage):
     # Workers join ~10 s after the main process (their own discovery check and node start-up),
     # when it has run about 12 trials of this small sequence: leave them some.
@@ -84,6 +85,7 @@ def test_three_workers_share_one_study_exactly(tmp_path, small_bag, storage):
     assert 'secret' not in log and mask_url(storage) in log
 
 
+@pytest.mark.slow
 def test_worker_killed_mid_trial_is_failed_stale_and_retried(tmp_path, small_bag):
     storage = _postgres_or_skip()
     config, out = _config(tmp_path, small_bag, 14, 2), tmp_path / 'out'
@@ -125,6 +127,7 @@ def _workers_busy(config: Path, storage: str, proc: subprocess.Popen) -> bool:
                if 'worker' in t.user_attrs)
 
 
+@pytest.mark.slow
 def test_sigkill_of_the_main_process_leaves_no_process_behind(tmp_path, small_bag):
     storage = f'sqlite:///{tmp_path / "shared.db"}'
     config, out = _config(tmp_path, small_bag, 40, 2), tmp_path / 'out'
@@ -136,6 +139,7 @@ def test_sigkill_of_the_main_process_leaves_no_process_behind(tmp_path, small_ba
         proc.kill()
 
 
+@pytest.mark.slow
 def test_stop_and_pause_reach_every_worker(tmp_path, small_bag, ros_node):
     from std_srvs.srv import Trigger
     storage = f'sqlite:///{tmp_path / "shared.db"}'
