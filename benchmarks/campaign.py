@@ -15,7 +15,8 @@ repository (``$LIDARTUNE_CAMPAIGN_CACHE``, default ``~/.cache/lidartune/campaign
 before any trial when a bag's bytes differ from its digest.
 
 An arm is one study: train on the protocol's train sequences (with ``copies`` augmented copies
-each), ``trials`` trials, trial 0 the node's defaults (the baseline). ``advance`` runs the arms
+each), ``trials`` trials, trial 0 the node's defaults (the baseline); an arm's own ``seed`` and
+``pruner`` override the protocol's. ``advance`` runs the arms
 in order with ``lidartune tune --timeout-min`` (no trial starts after the budget; the running
 one finishes); a trial killed mid-way is drawn again on the next ``advance`` (the sampler is
 seeded by the count of trials done). An arm whose trials are all done is evaluated once (its
@@ -167,7 +168,8 @@ def arm_config(name: str, proto: dict, arm: str, bags: dict[str, Path]) -> dict:
     sampler = {'type': 'tpe', 'seed': int(spec.get('seed', proto['seed'])),
                'n_startup_trials': int(proto.get('n_startup_trials', 8))}
     return {'study': {'name': f'{name}_{arm}', 'n_trials': int(spec['trials']),
-                      'sampler': sampler, 'pruner': proto.get('pruner', {'type': 'none'}),
+                      'sampler': sampler,
+                      'pruner': spec.get('pruner', proto.get('pruner', {'type': 'none'})),
                       'max_consecutive_fails': 0},
             'target': {'node': '/kiss_icp_node', 'mode': 'live', 'command': NODE},
             'parameters': proto['space'], 'fixed': proto.get('fixed', {}),
