@@ -13,7 +13,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 PR_SET_PDEATHSIG = 1
 GRACE_S = 3.0
@@ -37,21 +36,29 @@ def main(argv: list[str]) -> int:
         return 1
     proc = subprocess.Popen(argv, start_new_session=True, preexec_fn=die_with_parent)
 
-    def forward(sig: int, _frame) -> None:
+    def kill_group(sig: int) -> None:
         try:
             os.killpg(proc.pid, sig)
-            deadline = time.monotonic() + GRACE_S
-            while proc.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.05)
-            os.killpg(proc.pid, signal.SIGKILL)  # what is left of the group, grandchildren too
         except ProcessLookupError:
             pass
 
+    def forward(sig: int, _frame) -> None:
+        # The main thread's proc.wait() returns as soon as COMMAND exits; SIGALRM kills the
+        # group if it has not by then (poll() here would never see the exit: wait() holds
+        # the lock it needs).
+        kill_group(sig)
+        if not signal.getitimer(signal.ITIMER_REAL)[0]:
+            signal.setitimer(signal.ITIMER_REAL, GRACE_S)
+
+    signal.signal(signal.SIGALRM, lambda _sig, _frame: kill_group(signal.SIGKILL))
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, forward)
     code = proc.wait()
+    signal.setitimer(signal.ITIMER_REAL, 0)
+    kill_group(signal.SIGKILL)  # what COMMAND left of its group (grandchildren)
     if code < 0:  # die by the same signal, so the tuner sees what the node saw
-        signal.signal(-code, signal.SIG_DFL)
+        if -code != signal.SIGKILL:  # its disposition is fixed
+            signal.signal(-code, signal.SIG_DFL)
         os.kill(os.getpid(), -code)
     return code
 
