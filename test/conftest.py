@@ -141,6 +141,19 @@ def nodes_of_this_session() -> list[int]:
     return pids
 
 
+# Module-scoped fixtures whose set-up is costly (a started node): under pytest-xdist, the
+# tests sharing one of their parameters run in one worker, which sets it up once.
+SHARED_FIXTURES = ('node',)
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        params = getattr(getattr(item, 'callspec', None), 'params', {})
+        shared = [f'{name}={params[name]}' for name in SHARED_FIXTURES if name in params]
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(f'{item.module.__name__}:{",".join(shared)}'))
+
+
 # ``LIDARTUNE_SLOW_LIMIT_S`` (CI sets 60): a test that runs longer without a ``slow`` marker
 # fails the session, so ``./scripts/test --fast`` stays fast.
 SLOW_LIMIT_S = float(os.environ.get('LIDARTUNE_SLOW_LIMIT_S', '0') or 0)

@@ -25,6 +25,7 @@ from lidartune_ros.ros.replay import LockstepPlayer
 from lidartune_ros.ros.target import Target
 
 CHECKER = Path(__file__).with_name('order_check_node.py')
+pytestmark = pytest.mark.xdist_group('order_check_node')  # one worker starts it once
 
 
 def test_a_message_is_due_before_the_first_scan_stamped_at_or_after_it():

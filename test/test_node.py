@@ -14,6 +14,8 @@ from lidartune_ros.ros.target import Target
 
 from conftest import NODE_COMMAND
 
+pytestmark = pytest.mark.xdist_group('kiss_icp_node')  # one worker starts the node once
+
 
 @pytest.fixture(scope='module')
 def target(ros_node, tmp_path_factory):

@@ -14,7 +14,8 @@ from lidartune_ros.ros.environment import ros_environment
 
 ROOT = Path(__file__).resolve().parents[1]
 ROS2 = ROOT.parent / 'shared' / 'ros2cli' / 'ros2'
-pytestmark = pytest.mark.skipif(not ROS2.is_file(), reason='no ../shared/ros2cli')
+pytestmark = [pytest.mark.skipif(not ROS2.is_file(), reason='no ../shared/ros2cli'),
+              pytest.mark.xdist_group('colcon')]  # one worker builds the workspace once
 
 
 @pytest.fixture(scope='module')

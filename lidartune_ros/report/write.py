@@ -9,7 +9,6 @@ import optuna
 
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.errors import StudyError
-from lidartune_ros.report.html import write_report
 from lidartune_ros.report.outputs import (
     Row,
     best_trial,
@@ -62,5 +61,6 @@ def write_outputs(out: Path, study: optuna.Study, chosen: optuna.trial.FrozenTri
     study.set_user_attr(SUMMARY, summary)
     table = write_summary(out, study, chosen, metric, unit, outcome.rows, outcome.failures,
                           outcome.evaluated)
+    from lidartune_ros.report.html import write_report  # matplotlib: 1 s a tuner's start
     write_report(out, study)
     return table

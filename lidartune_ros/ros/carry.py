@@ -6,6 +6,7 @@ newest scan."""
 
 import importlib
 import logging
+import time
 
 import numpy as np
 from rclpy.node import Node
@@ -20,6 +21,7 @@ from lidartune_ros.ros.messages import ns_to_stamp, to_imu_msg
 LOG = logging.getLogger('lidartune')
 QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,  # a scan's worth at 10 kHz
                  reliability=ReliabilityPolicy.RELIABLE)
+SETTLE_S = 0.5  # a new publisher: matched this long before the first message
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -42,6 +44,7 @@ class Carrier:
 
     def __init__(self, node: Node, seq: Sequence, clock: bool = False) -> None:
         self.node, self.seq = node, seq
+        self._fresh, self._matched_at = False, 0.0  # a publisher created here; matched since
         self._streams = []  # (publisher, stamps, message k -> msg), sent scan by scan
         if seq.imu is not None:
             imu = seq.imu
@@ -71,6 +74,7 @@ class Carrier:
         for pub in self.node.publishers:  # one per topic, reused by the next sequence
             if pub.topic_name == topic and pub.msg_type is cls:
                 return pub
+        self._fresh = True
         return self.node.create_publisher(cls, topic, qos)
 
     def start(self) -> None:
@@ -92,10 +96,15 @@ class Carrier:
 
     def matched(self) -> bool:
         """Every subscription the graph knows of each carried topic and of /clock is matched
-        (a message sent before would be lost to it)."""
+        (a message sent before would be lost to it), for ``SETTLE_S`` where a publisher is
+        new: the subscriber matches it a moment after it matches the subscriber, and until
+        then gets its messages late, after the scan they belong before."""
         publishers = [pub for pub, _, _ in self._streams]
         if self._clock is not None:
             publishers.append(self._clock)
-        return all(pub.get_subscription_count() >= self.node.count_subscribers(pub.topic_name)
-                   for pub in publishers)
+        if not all(pub.get_subscription_count() >= self.node.count_subscribers(pub.topic_name)
+                   for pub in publishers):
+            return False
+        self._matched_at = self._matched_at or time.monotonic()
+        return not self._fresh or time.monotonic() - self._matched_at >= SETTLE_S
 
