@@ -56,7 +56,7 @@ NODES = {
                           '-p', 'realtime:=false'),  # else it cuts work by the wall clock
     'evalio ct': _evalio('ct', 'init_voxel_size', (0.2, 0.5),  # the first 20 scans' voxel
                          '-p', 'ls_num_threads:=1',  # Ceres with more: not reproducible
-                         rate=0.5),  # ~0.6 s a scan on one thread
+                         rate=0.2),  # ~0.6 s a scan on one thread, 2 s beside other tests
     'evalio genz': _evalio('genz', 'voxel_size', (1.0, 0.4)),
     'evalio form': _evalio('form', 'max_dist_matching', (1.0, 0.4), '-p', 'num_threads:=1',
                            rate=1.0),
