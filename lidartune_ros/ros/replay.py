@@ -97,11 +97,19 @@ class LockstepPlayer:
             self.pub.publish(msg)
             sent.add(int(stamp))
             self._told(progress, len(sent), lambda: sent, alive)
-        self._spin_until(lambda: sent <= self._received.keys() or not alive(),
-                         self.scan_timeout_s)
+        self._drain(sent, alive)
         if not alive():
             raise ReplayError('node died')
         return self._result(seq, len(sent - self._received.keys()), [])
+
+    def _drain(self, stamps: set[int], alive: Callable[[], bool]) -> None:
+        """Wait for the answers to ``stamps`` while they keep coming: a node working through
+        a backlog has ``scan_timeout_s`` for each answer, not for all of them."""
+        while not stamps <= self._received.keys() and alive():
+            count = len(self._received)
+            if not self._spin_until(lambda n=count: len(self._received) > n or not alive(),
+                                    self.scan_timeout_s):
+                return
 
     def play(self, seq: Sequence, *, alive: Callable[[], bool] = lambda: True, window: int = 1,
              progress: Progress = lambda done: None) -> ReplayResult:
