@@ -13,7 +13,8 @@ from conftest import alive, wait_for
 # Prints its pid and its child's, then waits; SIGINT ends it with code 3 (its child stays).
 NODE = '''
 import signal, subprocess, sys, time
-child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])
+child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'],
+                         stderr=subprocess.DEVNULL)  # SIGINT may catch it starting up
 signal.signal(signal.SIGINT, lambda *_: sys.exit(3))
 print(child.pid, flush=True)
 time.sleep(60)
