@@ -373,6 +373,9 @@ def main() -> int:
     p = sub.add_parser('table', help='write and print the results table')
     p.add_argument('name')
     args = parser.parse_args()
+    # Ctrl-C or kill -INT stops at the running trial, also in a job bash started in the
+    # background (with SIGINT ignored)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         if args.verb == 'init':
             init(args.name, args.protocol)
