@@ -32,7 +32,6 @@ from lidartune_ros.ros.replay import LockstepPlayer
 from lidartune_ros.ros.target import Target
 from lidartune_ros.tuning.dataset import load_data
 from lidartune_ros.tuning.evaluator import Evaluator
-from lidartune_ros.tuning.storage import check_storage
 from lidartune_ros.tuning.storage_url import STORAGE_ENV, mask_url
 from lidartune_ros.tuning.study import Tuner
 from lidartune_ros.tuning.workers import FILE_SCHEMES, spawn_workers, worker_seed
@@ -293,8 +292,6 @@ def _run(node: TunerNode, stack: ExitStack) -> int:
     out = Path(node.setting('out')).resolve()
     _check_out(out)
     storage = cfg.study.storage or f'sqlite:///{out / "study.db"}'
-    if cfg.study.storage:
-        check_storage(storage)
     data = load_data(cfg, out / 'cache')
     LOG.info('study %s on %s: %d training runs (%d with augmentation), %d test sequences',
              cfg.study.name, mask_url(storage), len(data.train),

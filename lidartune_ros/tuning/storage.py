@@ -1,8 +1,7 @@
 """Optuna storage, and the study opened in it; storage URLs are only ever shown masked."""
 
 import warnings
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
 from typing import Any
 
 import optuna
@@ -34,24 +33,6 @@ def make_storage(url: str) -> optuna.storages.BaseStorage:
                 max_retry=3))
 
 
-@contextmanager
-def _opening(storage: str) -> Iterator[None]:
-    """A driver's error on ``storage`` as one ConfigError line, the URL masked."""
-    try:
-        yield
-    except ConfigError:
-        raise
-    except Exception as err:  # noqa: BLE001 - sqlalchemy/driver errors of a bad URL
-        reason = mask_url(str(err).splitlines()[0]) if str(err) else type(err).__name__
-        raise ConfigError(f'study.storage: cannot open {mask_url(storage)}: {reason}') from None
-
-
-def check_storage(storage: str) -> None:
-    """Raise ConfigError when ``storage`` cannot be opened (before any node starts)."""
-    with _opening(storage):
-        make_storage(storage)
-
-
 def open_study(storage: str, name: str, cfg: StudyConfig, n_objectives: int = 1,
                constrained: bool = False, definition: Mapping[str, Any] | None = None,
                resume: str = 'check', space: Mapping[str, ParamSpec] | None = None,
@@ -59,7 +40,7 @@ def open_study(storage: str, name: str, cfg: StudyConfig, n_objectives: int = 1,
     """Create or resume study ``name`` in ``storage``, refusing one of another ``definition``
     (see :func:`definition.resume_name`: ``resume`` is check, new or force); ``space``
     chooses ``sampler: auto``'s sampler."""
-    with _opening(storage):
+    try:
         backend = make_storage(storage)
         if definition is not None:
             name = resume_name(backend, mask_url(storage), name, definition, resume)
@@ -67,6 +48,11 @@ def open_study(storage: str, name: str, cfg: StudyConfig, n_objectives: int = 1,
                                     directions=['minimize'] * n_objectives,
                                     sampler=make_sampler(cfg.sampler, constrained, space),
                                     pruner=make_pruner(cfg.pruner), load_if_exists=True)
+    except ConfigError:
+        raise
+    except Exception as err:  # noqa: BLE001 - sqlalchemy/driver errors of a bad URL
+        reason = mask_url(str(err).splitlines()[0]) if str(err) else type(err).__name__
+        raise ConfigError(f'study.storage: cannot open {mask_url(storage)}: {reason}') from None
     if definition is not None and study.user_attrs.get(DEFINITION) != definition:
         study.set_user_attr(DEFINITION, dict(definition))  # new, older, or resumed by force
     return study
