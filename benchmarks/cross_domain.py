@@ -39,7 +39,7 @@ from lidartune_ros.data.augment import augmented_copies
 from lidartune_ros.data.bag import read_sequence
 from lidartune_ros.data.ground_truth import GroundTruthSource
 from lidartune_ros.errors import LidartuneError
-from lidartune_ros.ros.nodes.kiss_icp import TUNABLES
+from lidartune_ros.pipelines.kiss_icp import TUNABLES
 from lidartune_ros.tuning.dataset import Data
 from lidartune_ros.tuning.evaluator import Evaluator
 from lidartune_ros.tuning.study import Tuner

@@ -16,7 +16,7 @@ from lidartune_ros.data import pointcloud
 from lidartune_ros.data.deskew import deskew
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.metrics import evaluate
-from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
+from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
 from lidartune_ros.simulate import simulate
 
 

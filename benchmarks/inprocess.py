@@ -8,8 +8,8 @@ from kiss_icp.kiss_icp import KissICP
 
 from lidartune_ros.data import pointcloud
 from lidartune_ros.data.trajectory import Trajectory
+from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
 from lidartune_ros.ports import ParamInfo, ReplayResult
-from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
 
 
 class InProcessKiss:

@@ -41,8 +41,8 @@ import numpy as np
 
 from lidartune_ros.config import ObjectiveConfig, ReplayConfig, TargetConfig, TunerConfig
 from lidartune_ros.data import pointcloud
+from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
 from lidartune_ros.ros.environment import apply_ros_environment, ros_environment
-from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
 from lidartune_ros.simulate import simulate
 
 NODES = {  # command, odometry topic, the voxel size parameter, threads parameter
@@ -55,7 +55,7 @@ NODES = {  # command, odometry topic, the voxel size parameter, threads paramete
 
 def evalio_kiss():
     """evalio's KISS-ICP as evalio_node runs it here (voxel 1 m, one thread)."""
-    from lidartune_ros.ros.nodes import evalio
+    from lidartune_ros.pipelines import evalio
     values = {n: t.default for n, t in evalio.tunables('kiss').items()}
     values |= {'voxel_size': 1.0, 'max_num_threads': 1}
     return evalio.EvalioPipeline('kiss', evalio.GEOMETRY, values)
@@ -64,7 +64,7 @@ def evalio_kiss():
 def evalio_conversions(seq) -> list[tuple[float, float]]:
     """evalio_node's conversion of each scan as it came and copied from another layout
     (apart from ``Direct.step``, whose timings it would disturb)."""
-    from lidartune_ros.ros.nodes import evalio
+    from lidartune_ros.pipelines import evalio
     pipeline, out = evalio_kiss(), []
     other = np.dtype(evalio.STANDARD.descr + [('reflectivity', '<u2')])
     for cloud, stamp in zip(seq.clouds, seq.stamps_ns):
@@ -96,7 +96,7 @@ class Direct:
             values = {n: t.default for n, t in TUNABLES.items()} | {voxel: 1.0, threads: 1}
             self.odometry = KissICP(kiss_config(values))
         else:
-            from lidartune_ros.ros.nodes import rko_lio
+            from lidartune_ros.pipelines import rko_lio
             values = {n: t.default for n, t in rko_lio.TUNABLES.items()} | {voxel: 1.0,
                                                                            threads: 1}
             self.odometry = rko_lio.RkoLio(values)

@@ -31,7 +31,7 @@ from lidartune_ros.data.augment import augmented_copy, reverse
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.metrics import evaluate
 from lidartune_ros.metrics.kitti import kitti_rte
-from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
+from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
 from lidartune_ros.simulate import simulate
 
 LENGTHS = [10, 20, 30, 40]

@@ -38,7 +38,7 @@ from scipy.stats import wasserstein_distance
 
 from lidartune_ros.data import pointcloud
 from lidartune_ros.data.trajectory import Trajectory, write_kitti
-from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
+from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
 from lidartune_ros.simulate import simulate
 from lidartune_ros.simulate.motion import KITTI_TR
 

@@ -15,7 +15,7 @@ from kiss_icp.kiss_icp import KissICP
 from lidartune_ros.data import pointcloud
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.metrics import kitti_rte
-from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
+from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
 from lidartune_ros.simulate import simulate
 
 DEFAULTS = {name: spec.default for name, spec in TUNABLES.items()}

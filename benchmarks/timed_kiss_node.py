@@ -12,12 +12,11 @@ machine (issue 24), more than the overhead measured.
 import sys
 import time
 
-from kiss_icp.kiss_icp import KissICP
 from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import Trigger
 
 from lidartune_ros.data import pointcloud
-from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
+from lidartune_ros.pipelines.kiss_icp import PIPELINE
 from lidartune_ros.ros.nodes.odometry_node import OdometryNode, spin
 
 
@@ -25,8 +24,7 @@ class TimedKissNode(OdometryNode):
     """The bundled node; keeps each replay's scans to register them again in-process."""
 
     def __init__(self) -> None:
-        super().__init__('kiss_icp_node', 'kiss/odometry', TUNABLES,
-                         lambda values: KissICP(kiss_config(values)))
+        super().__init__(PIPELINE)
         self._scans: list[PointCloud2] = []
         self.create_service(Trigger, '~/time_in_process', self._on_time)
 

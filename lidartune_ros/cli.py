@@ -6,10 +6,14 @@ import json
 import logging
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lidartune_ros import __version__
 from lidartune_ros.config import AUGMENT_MODELS, NETWORK_MODES
 from lidartune_ros.errors import LidartuneError, one_line
+
+if TYPE_CHECKING:  # annotations only
+    from lidartune_ros.ros.tuner_node import TunerNode
 
 LOG = logging.getLogger('lidartune')
 
@@ -135,8 +139,31 @@ def _auto_config(args: argparse.Namespace) -> Path:
     return path
 
 
+def _study(node: 'TunerNode') -> int:
+    """The study of the tuner node's settings; the summary printed, the exit code."""
+    from lidartune_ros import api
+    cfg, resume = node.run_config()
+    pool_worker = node.setting('pool_worker')
+    result = api.tune(cfg, control=node, out=node.out, resume=resume, pool_worker=pool_worker)
+    if pool_worker:
+        return 130 if result.interrupted else 0
+    if result.summary:
+        print(result.summary)
+    if result.interrupted:
+        if result.summary:
+            LOG.info('outputs for the trials so far in %s; rerun the same command to resume',
+                     node.out)
+        return 130
+    if not result.complete:  # study.timeout_min
+        LOG.info('timed out after %g min: outputs for the trials so far in %s; rerun the same '
+                 'command to resume', cfg.study.timeout_min, node.out)
+        return 0
+    LOG.info('outputs in %s', node.out)
+    return 0
+
+
 def _tune(args: argparse.Namespace) -> int:
-    from lidartune_ros.ros.tuner_node import tune
+    from lidartune_ros.ros.tuner_node import serve
     for flag, value in (('--n-trials', args.n_trials), ('--workers', args.workers)):
         if value is not None and value < 1:
             raise LidartuneError(f'{flag}: must be >= 1, got {value}')
@@ -147,13 +174,12 @@ def _tune(args: argparse.Namespace) -> int:
         args.config = _auto_config(args)
     elif not args.config:
         raise LidartuneError('tune needs a config FILE (or --auto --node NAME --bag BAG)')
-    return tune(args.ros_args, {'config': str(args.config), 'n_trials': args.n_trials or 0,
-                                'storage': args.storage or '', 'study': args.study or '',
-                                'out': args.out, 'workers': args.workers or 0,
-                                'new_study': args.new_study, 'force_resume': args.force_resume,
-                                'pool_worker': args.worker_of_pool,
-                                'network': args.network or '',
-                                'timeout_min': args.timeout_min or 0.0})
+    settings = {'config': str(args.config), 'n_trials': args.n_trials or 0,
+                'storage': args.storage or '', 'study': args.study or '', 'out': args.out,
+                'workers': args.workers or 0, 'new_study': args.new_study,
+                'force_resume': args.force_resume, 'pool_worker': args.worker_of_pool,
+                'network': args.network or '', 'timeout_min': args.timeout_min or 0.0}
+    return serve(_study, args.ros_args, settings)
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -353,9 +379,9 @@ def tuner_main(argv: list[str] | None = None) -> int:
               'new_study, force_resume, '
               'workers, network, timeout_min. See the README (Config).')
         return 0
-    from lidartune_ros.ros.tuner_node import tune
+    from lidartune_ros.ros.tuner_node import serve
     try:
-        return tune(argv)
+        return serve(_study, argv)
     except LidartuneError as err:
         print(f'tuner: error: {one_line(err)}', file=sys.stderr)
         return 2

@@ -106,7 +106,9 @@ class AugmentConfig:
 @dataclass(frozen=True)
 class TargetConfig:
     node: str = '/kiss_icp_node'
-    mode: str = 'live'              # live | respawn
+    mode: str = 'live'              # live | respawn | inprocess (target.pipeline, no ROS node)
+    pipeline: str = ''              # inprocess: kiss | genz | genz_lio | rko_lio | evalio:NAME
+    #                                 | module:attribute (a lidartune_ros.pipelines.Pipeline)
     command: list[str] = field(default_factory=list)
     reset_service: str = ''
     input_topic: str = '/points'
@@ -220,7 +222,7 @@ class TunerConfig:
 
 
 CHOICES = {'study.sampler.type': ('tpe', 'random', 'gp', 'auto'),
-           'target.mode': ('live', 'respawn'),
+           'target.mode': ('live', 'respawn', 'inprocess'),
            'target.network': NETWORK_MODES,
            'data.ground_truth.format': ('tum', 'kitti'),
            'objective.metric': ('kitti', 'rpe', 'ape', 'drift'),
@@ -381,6 +383,17 @@ def _checked_objective(obj: ObjectiveConfig) -> ObjectiveConfig:
     return replace(obj, align=obj.align or default)
 
 
+def _check_pipeline(target: TargetConfig) -> None:
+    """``target.pipeline`` is given exactly when ``target.mode`` is ``inprocess`` (what it
+    names is imported when the study starts: ``lidartune_ros.pipelines.pipeline_for``)."""
+    if target.mode != 'inprocess' and target.pipeline:
+        raise ConfigError(f'target.pipeline: only for target.mode: inprocess (got mode '
+                          f'{target.mode}); drop it, or set target.mode: inprocess')
+    if target.mode == 'inprocess' and not target.pipeline:
+        raise ConfigError('target.pipeline: target.mode inprocess needs the pipeline to run: '
+                          'kiss, genz, genz_lio, rko_lio, evalio:NAME or module:attribute')
+
+
 def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
     if isinstance(data, dict) and data.get('parameters') == 'auto':
         data = {k: v for k, v in data.items() if k != 'parameters'}
@@ -422,6 +435,7 @@ def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
         raise ConfigError(f'replay.window: must be >= 1, got {cfg.replay.window}')
     if cfg.target.mode == 'respawn' and not cfg.target.command:
         raise ConfigError('target.command: respawn mode needs the command that starts the node')
+    _check_pipeline(cfg.target)
     if not cfg.data.train:
         raise ConfigError('data.train: at least one training sequence is needed')
     aggregate_rule(cfg.objective.aggregate)

@@ -206,7 +206,7 @@ def _kiss_rpe(seq, deskew: bool) -> float:
 
     from lidartune_ros.data.trajectory import Trajectory
     from lidartune_ros.metrics import evaluate
-    from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
+    from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
     values = {**{n: t.default for n, t in TUNABLES.items()}, 'data.deskew': deskew}
     odometry = KissICP(kiss_config(values))
     poses = []

@@ -46,7 +46,7 @@ def score(cfg: AugmentConfig, copy: int) -> float:
 def kiss_rpe(seq) -> float:
     from kiss_icp.kiss_icp import KissICP
 
-    from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
+    from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
     values = {**{n: t.default for n, t in TUNABLES.items()}, 'data.deskew': False,
               'registration.max_num_threads': 1}
     odometry, poses = KissICP(kiss_config(values)), []

@@ -42,7 +42,7 @@ def test_a_deskewed_sweep_is_the_sweep_taken_standing_still(monkeypatch):
 def kiss_rpe(seq, own_deskew: bool, truth: bool = False) -> float:
     from kiss_icp.kiss_icp import KissICP
 
-    from lidartune_ros.ros.nodes.kiss_icp import TUNABLES, kiss_config
+    from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
     values = {**{n: t.default for n, t in TUNABLES.items()}, 'data.deskew': own_deskew,
               'registration.max_num_threads': 1}
     odometry, poses = KissICP(kiss_config(values)), []

@@ -6,7 +6,7 @@ import pytest
 
 from lidartune_ros.data import pointcloud
 
-evalio = pytest.importorskip('lidartune_ros.ros.nodes.evalio')
+evalio = pytest.importorskip('lidartune_ros.pipelines.evalio')
 if evalio.evalio_pipelines is None:
     pytest.skip('needs the evalio wheel (lidartune_ros[pipelines])', allow_module_level=True)
 

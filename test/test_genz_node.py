@@ -8,8 +8,8 @@ from genz_icp.genz_icp import GenZICP
 
 from lidartune_ros.config import TargetConfig
 from lidartune_ros.data import pointcloud
+from lidartune_ros.pipelines.genz_icp import TUNABLES, genz_config
 from lidartune_ros.ros.environment import ros_environment
-from lidartune_ros.ros.nodes.genz_icp import TUNABLES, genz_config
 from lidartune_ros.ros.replay import LockstepPlayer
 from lidartune_ros.ros.target import Target
 

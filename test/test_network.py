@@ -150,10 +150,10 @@ def test_a_started_node_keeps_off_the_users_domain_where_the_tuner_is_seen(
         end = time.monotonic() + 2
         while time.monotonic() < end:  # the last ~/trial message on its way
             ros_node.executor.spin_once(timeout_sec=0.1)
-        private = re.search(r'on loopback, ROS_DOMAIN_ID (\d+) \(private\); this tuner '
-                            r'\(/lidartune_tuner\) on ROS_DOMAIN_ID (\d+)', log)
-        assert private, log[-2000:]
-        assert int(private[1]) not in (0, DOMAIN_ID) and int(private[2]) == DOMAIN_ID
+        private = re.search(r'on loopback, ROS_DOMAIN_ID (\d+) \(private\)', log)
+        ours = re.search(r'this tuner \(/lidartune_tuner\) on ROS_DOMAIN_ID (\d+)', log)
+        assert private and ours, log[-2000:]
+        assert int(private[1]) not in (0, DOMAIN_ID) and int(ours[1]) == DOMAIN_ID
         assert seen == {'points': 0, 'trials': 2}
         assert robot.alive()
         future = robot_params.get_parameters(['mapping.voxel_size'])

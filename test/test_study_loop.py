@@ -151,7 +151,7 @@ def test_multi_objective_gives_a_pareto_front_and_cannot_be_pruned(tmp_path):
     errors = [t.values[0] for t in front]
     times = [t.values[1] for t in front]
     assert np.all(np.diff(errors) * np.diff(times) <= 0) or len(front) == 1
-    text = tuner.finish()
+    text = tuner.finish().summary
     assert 'Pareto front' in text
     with pytest.raises(ConfigError, match='cannot prune multi-objective'):
         parse_config({'data': {'train': ['x']}, 'study': {'pruner': 'median'},
@@ -182,7 +182,7 @@ def test_a_failed_final_evaluation_is_reported_not_fatal(tmp_path):
         return score(seq, values)
 
     evaluator.score = diverges_on_unseen
-    text = tuner.finish()
+    text = tuner.finish().summary
     assert '| unseen | test | 1.0000 | FAIL | n/a |' in text
     assert '| **mean** | test | 1.0000 | FAIL | n/a |' in text
     assert 'unseen (best): diverged: jump of 30.0 m' in text
@@ -264,7 +264,7 @@ def test_interrupted_the_outputs_come_from_the_trials_without_replaying(tmp_path
     tuner, evaluator = _tuner(tmp_path, n_trials=6)
     tuner.run(6)
     calls = len(evaluator.calls)
-    text = tuner.finish(evaluate=False)
+    text = tuner.finish(evaluate=False).summary
     assert len(evaluator.calls) == calls  # nothing replayed
     base, best = tuner.study.trials[0], tuner.study.best_trial
     assert f'| run0 | train | {base.user_attrs["seq.run0"]:.4f} | ' \

@@ -1,6 +1,7 @@
 """Conversions between rclpy messages and this package's numpy types (the ROS edge)."""
 
 import array
+from typing import TYPE_CHECKING
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -10,7 +11,9 @@ from sensor_msgs.msg import PointCloud2, PointField
 
 from lidartune_ros.data import pointcloud
 from lidartune_ros.data.conversions import pose_matrix, position_quaternion, sec_nanosec
-from lidartune_ros.data.imu import Imu
+
+if TYPE_CHECKING:  # annotations only
+    from lidartune_ros.data.imu import Imu
 
 
 def ns_to_stamp(stamp_ns: int) -> Time:
@@ -34,7 +37,7 @@ def to_cloud_msg(points: np.ndarray, stamp_ns: int, frame_id: str) -> PointCloud
     return msg
 
 
-def to_imu_msg(imu: Imu, index: int) -> ImuMsg:
+def to_imu_msg(imu: 'Imu', index: int) -> ImuMsg:
     """Message ``index`` of ``imu``; orientation unknown (covariance[0] = -1, by the spec)."""
     msg = ImuMsg()
     msg.header.stamp = ns_to_stamp(int(imu.stamps_ns[index]))
@@ -74,3 +77,8 @@ def to_odometry_msg(pose: np.ndarray, stamp: Time, frame_id: str, child_frame_id
     cov[[21, 28, 35]] = orientation_cov
     msg.pose.covariance = cov.tolist()
     return msg
+
+
+def type_name(msg_class: type) -> str:
+    """``sensor_msgs/msg/PointCloud2`` for the class ``sensor_msgs.msg.PointCloud2``."""
+    return f'{msg_class.__module__.split(".")[0]}/msg/{msg_class.__name__}'

@@ -10,14 +10,13 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 
-from lidartune_ros.data.bag import CLOUD_TYPE, ODOMETRY_TYPE
 from lidartune_ros.data.conversions import stamp_ns
 from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.errors import ReplayError
 from lidartune_ros.ports import Progress, ReplayResult
 from lidartune_ros.ros.carry import Carrier
-from lidartune_ros.ros.messages import pose_from_odometry, to_cloud_msg
+from lidartune_ros.ros.messages import pose_from_odometry, to_cloud_msg, type_name
 
 QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                  reliability=ReliabilityPolicy.RELIABLE)
@@ -70,11 +69,11 @@ class LockstepPlayer:
             return f': {self.target_node} is not on the ROS graph'
         hints = []
         if self.pub.get_subscription_count() == 0:
-            hints.append(_topic_hint('subscribes to', subs, CLOUD_TYPE, self.pub.topic_name,
-                                     namespace, 'target.input_topic'))
+            hints.append(_topic_hint('subscribes to', subs, type_name(PointCloud2),
+                                     self.pub.topic_name, namespace, 'target.input_topic'))
         if self.sub.get_publisher_count() == 0:
-            hints.append(_topic_hint('publishes', pubs, ODOMETRY_TYPE, self.sub.topic_name,
-                                     namespace, 'target.odom_topic'))
+            hints.append(_topic_hint('publishes', pubs, type_name(Odometry),
+                                     self.sub.topic_name, namespace, 'target.odom_topic'))
         return ': ' + '; '.join(hints) if hints else ''
 
     def play_rate(self, seq: Sequence, rate: float = 1.0, *,

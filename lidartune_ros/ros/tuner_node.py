@@ -4,19 +4,18 @@ import json
 import logging
 import os
 import signal
-import tempfile
+import subprocess
 import threading
 import time
-from collections.abc import Iterator
-from contextlib import ExitStack, contextmanager
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import optuna
 import rclpy
 import yaml
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -25,16 +24,14 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from lidartune_ros.config import TunerConfig, load_config
-from lidartune_ros.errors import ConfigError, StudyError
+from lidartune_ros.errors import ConfigError
 from lidartune_ros.ros.environment import with_shm_profile
-from lidartune_ros.ros.network import Network, network_mode, target_network, user_domain
-from lidartune_ros.ros.replay import LockstepPlayer
-from lidartune_ros.ros.target import Target
-from lidartune_ros.tuning.dataset import load_data
-from lidartune_ros.tuning.evaluator import Evaluator
+from lidartune_ros.ros.network import network_mode, user_domain
 from lidartune_ros.tuning.storage_url import STORAGE_ENV, mask_url
-from lidartune_ros.tuning.study import Tuner
 from lidartune_ros.tuning.workers import FILE_SCHEMES, spawn_workers, worker_seed
+
+if TYPE_CHECKING:  # annotations only
+    from lidartune_ros.tuning.study import Tuner
 
 LOG = logging.getLogger('lidartune')
 CONTROL, RUN, PAUSE, STOP = 'control', 'run', 'pause', 'stop'  # the study's steering attribute
@@ -69,6 +66,8 @@ class TunerNode(Node):
         self.create_service(Trigger, '~/resume', lambda req, res: self._steer(RUN, res))
         self.target_name = ''
         self.params_of = lambda trial: dict(trial.params)  # the tuner's: typed, fixed included
+        self.out = Path('out')
+        self.pool: list[subprocess.Popen] = []
 
     def _take_override(self, name: str, value):
         """``-p NAME:=VALUE`` of the command line, else ``value``; nothing left declared."""
@@ -76,6 +75,17 @@ class TunerNode(Node):
         value = self.get_parameter(name).value
         self.undeclare_parameter(name)
         return value
+
+    def run_config(self) -> tuple[TunerConfig, str]:
+        """The config with the settings applied, and how to resume (``api.tune``'s)."""
+        if not self.setting('config'):
+            raise ConfigError('no config given: lidartune tune FILE, or -p config:=FILE')
+        cfg = effective_config(load_config(self.setting('config')), self)
+        self.out = Path(self.setting('out')).resolve()
+        LOG.info('this tuner (%s) on ROS_DOMAIN_ID %d', self.get_fully_qualified_name(),
+                 user_domain(os.environ))
+        return cfg, ('force' if self.setting('force_resume') else
+                     'new' if self.setting('new_study') else 'check')
 
     def setting(self, name: str):
         """A setting, checked against the type and range of its default."""
@@ -92,12 +102,6 @@ class TunerNode(Node):
             raise ConfigError(f'{name}: must be >= 1 (0: the config\'s value), got {value}')
         return value
 
-    def steer_study(self, study: optuna.Study, reset: bool) -> None:
-        """Steer through ``study`` from now on (every worker, any host, reads it there)."""
-        self.study = study
-        if reset:  # a rerun resumes: an earlier ~/stop or ~/pause is over
-            study.set_user_attr(CONTROL, RUN)
-
     def _steer(self, state: str, response):
         self.steering = state
         if self.study is not None:
@@ -113,6 +117,25 @@ class TunerNode(Node):
         return self.study.user_attrs.get(CONTROL, RUN)
 
     # -- study.Control ------------------------------------------------------------------
+    def started(self, tuner: 'Tuner') -> None:
+        """Steer ``tuner``'s study; the pool workers start on it."""
+        self.study, self.target_name = tuner.study, tuner.evaluator.target.name
+        self.params_of = tuner.ros_params
+        if not self.setting('pool_worker'):  # a rerun resumes: an earlier ~/stop is over
+            tuner.study.set_user_attr(CONTROL, RUN)
+            self.pool = spawn_workers(tuner.cfg.study.workers,
+                                      worker_argv(self, tuner.cfg, self.out, tuner.study_name),
+                                      self.out, {STORAGE_ENV: tuner.storage})
+
+    def stopped(self, finished: bool) -> None:
+        """The pool workers stop by themselves at n_trials; interrupted, they are told to."""
+        for index, proc in enumerate(self.pool, 1):
+            if not finished:
+                proc.send_signal(signal.SIGINT)
+            if proc.wait() not in (0, 2, 130):
+                LOG.warning('worker %d exited with code %d (see %s)', index,
+                            proc.returncode, self.out / f'worker{index}.log')
+
     def trial_finished(self, study, trial, best) -> None:
         msg = {'number': trial.number, 'state': trial.state.name, 'values': trial.values,
                'params': trial.params, 'fail_reason': trial.user_attrs.get('fail_reason', ''),
@@ -171,12 +194,13 @@ def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
         raise ConfigError('study.workers: journal storage records no heartbeats, so a killed '
                           'worker\'s trial would never be retried: use sqlite:/// or '
                           'postgresql:// for several workers')
-    if study.workers > 1 and not cfg.target.command:
+    if study.workers > 1 and not cfg.target.command and cfg.target.mode != 'inprocess':
         raise ConfigError('study.workers: each worker starts its own node: set target.command')
     target = cfg.target
     if node.setting('network'):
         target = replace(target, network=node.setting('network'))
-    target = replace(target, network=network_mode(target.network, bool(target.command)))
+    if target.mode != 'inprocess':
+        target = replace(target, network=network_mode(target.network, bool(target.command)))
     if study.workers > 1 and target.network == 'inherit':
         raise ConfigError(f'study.workers: with target.network inherit every worker\'s '
                           f'{target.node} would share your ROS domain and name; use '
@@ -213,48 +237,10 @@ def worker_argv(node: TunerNode, cfg: TunerConfig, out: Path, study_name: str) -
             *(['--timeout-min', str(cfg.study.timeout_min)] if cfg.study.timeout_min else [])]
 
 
-def _check_out(out: Path) -> None:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=out).close()
-    except OSError as err:
-        raise ConfigError(f'--out {out}: not writable: {err.strerror}') from None
-
-
-@contextmanager
-def target_side(network: Network) -> Iterator[Node]:
-    """The rclpy node that talks to the target, with an executor of its own: in the tuner's
-    context (``inherit``), or on loopback in a context of its own on the private domain,
-    found only on this host."""
-    context = None
-    if network.domain_id is not None:
-        context = Context()
-        saved = {var: os.environ.get(var) for var in ('ROS_AUTOMATIC_DISCOVERY_RANGE',
-                                                      'ROS_STATIC_PEERS')}
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # rcl reads both at init
-        os.environ.pop('ROS_STATIC_PEERS', None)
-        try:
-            rclpy.init(context=context, domain_id=network.domain_id,
-                       signal_handler_options=SignalHandlerOptions.NO)
-        finally:
-            for var, value in saved.items():
-                if value is None:
-                    os.environ.pop(var, None)
-                else:
-                    os.environ[var] = value
-    node = Node('lidartune_player', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    try:
-        yield node
-    finally:
-        node.destroy_node()
-        if context is not None:
-            rclpy.try_shutdown(context=context)
-
-
-def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
-    """Run a study; ``overrides`` come from ``lidartune tune``, ``args`` may hold --ros-args."""
+def serve(study: Callable[[TunerNode], int], args: list[str] | None = None,
+          overrides: dict | None = None) -> int:
+    """Bring the tuner node up with its settings (``overrides`` from ``lidartune tune``,
+    ``args`` may hold --ros-args), run ``study`` of it, and take the node down."""
     os.environ.update(with_shm_profile(os.environ))  # before the first DDS participant
     optuna.logging.set_verbosity(optuna.logging.ERROR)  # our own lines say what failed
     # Ctrl-C is ours (KeyboardInterrupt: the trial FAILs "interrupted", outputs written), also
@@ -274,83 +260,10 @@ def tune(args: list[str] | None = None, overrides: dict | None = None) -> int:
     rosout = RosoutHandler(node)
     LOG.addHandler(rosout)
     try:
-        with ExitStack() as stack:
-            return _run(node, stack)
+        return study(node)
     finally:
         LOG.removeHandler(rosout)
         executor.shutdown()
         spinner.join(5.0)
         node.destroy_node()
         rclpy.try_shutdown()
-
-
-def _run(node: TunerNode, stack: ExitStack) -> int:
-    """The study of ``node``'s settings; what it starts is stopped by ``stack``."""
-    if not node.setting('config'):
-        raise ConfigError('no config given: lidartune tune FILE, or -p config:=FILE')
-    cfg = effective_config(load_config(node.setting('config')), node)
-    out = Path(node.setting('out')).resolve()
-    _check_out(out)
-    storage = cfg.study.storage or f'sqlite:///{out / "study.db"}'
-    data = load_data(cfg, out / 'cache')
-    LOG.info('study %s on %s: %d training runs (%d with augmentation), %d test sequences',
-             cfg.study.name, mask_url(storage), len(data.train),
-             len(data.train) - len(data.train_raw), len(data.test))
-    network = target_network(cfg.target.network)
-    stack.callback(network.release)
-    side = stack.enter_context(target_side(network))
-    LOG.info('%s on %s; this tuner (%s) on ROS_DOMAIN_ID %d', cfg.target.node,
-             'your ROS network' if network.domain_id is None else
-             f'loopback, ROS_DOMAIN_ID {network.domain_id} (private)',
-             node.get_fully_qualified_name(), user_domain(os.environ))
-    target = Target(side, cfg.target, network.env, out,
-                    shared_domain=network.domain_id is None)
-    stack.callback(target.stop)
-    player = LockstepPlayer(side, cfg.target.input_topic, cfg.target.odom_topic,
-                            cfg.replay.scan_timeout_s, target_node=target.name,
-                            clock=cfg.replay.clock)
-    evaluator = Evaluator(cfg, target, player)
-    evaluator.begin()
-    node.target_name = target.name
-    resume = ('force' if node.setting('force_resume') else
-              'new' if node.setting('new_study') else 'check')
-    tuner = Tuner(cfg, evaluator, data, out, storage, cfg.study.name, control=node,
-                  resume=resume, writes_outputs=not node.setting('pool_worker'))
-    node.steer_study(tuner.study, reset=not node.setting('pool_worker'))
-    node.params_of = tuner.ros_params
-    pool = [] if node.setting('pool_worker') else spawn_workers(
-        cfg.study.workers, worker_argv(node, cfg, out, tuner.study_name), out,
-        {STORAGE_ENV: storage})
-    interrupted, finished = False, False
-    try:
-        tuner.run(cfg.study.n_trials, cfg.study.timeout_min)
-        finished = True
-    except KeyboardInterrupt:
-        interrupted = True
-        LOG.warning('interrupted: the running trial is marked FAIL; writing the outputs '
-                    '(Ctrl-C again to skip them)')
-    finally:
-        for index, proc in enumerate(pool, 1):  # they stop by themselves at n_trials
-            if not finished:
-                proc.send_signal(signal.SIGINT)
-            if proc.wait() not in (0, 2, 130):
-                LOG.warning('worker %d exited with code %d (see %s)', index,
-                            proc.returncode, out / f'worker{index}.log')
-    if node.setting('pool_worker'):
-        return 130 if interrupted else 0
-    if interrupted:  # the outputs for the trials so far, without replaying anything
-        try:
-            print(tuner.finish(evaluate=False))
-            LOG.info('outputs for the trials so far in %s; rerun the same command to resume',
-                     out)
-        except StudyError:  # no trial completed: trials.csv is written, nothing else to say
-            pass
-        return 130
-    if not tuner.complete():  # study.timeout_min: the trials so far, no replay
-        print(tuner.finish(evaluate=False))
-        LOG.info('timed out after %g min: outputs for the trials so far in %s; rerun the same '
-                 'command to resume', cfg.study.timeout_min, out)
-        return 0
-    print(tuner.finish())
-    LOG.info('outputs in %s', out)
-    return 0

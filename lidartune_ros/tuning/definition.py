@@ -12,15 +12,15 @@ from typing import TYPE_CHECKING, Any
 
 import optuna
 
-from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.errors import ConfigError
 from lidartune_ros.study_attrs import DEFINITION
 
 if TYPE_CHECKING:  # the schema only: a definition is plain data
     from lidartune_ros.config import TunerConfig
+    from lidartune_ros.data.sequence import Sequence
 
 
-def digest(seq: Sequence) -> str:
+def digest(seq: 'Sequence') -> str:
     """SHA-256 (16 hex digits) of a sequence's stamps, points and ground truth."""
     h = hashlib.sha256(seq.stamps_ns.tobytes())
     for cloud in seq.clouds:
@@ -30,8 +30,8 @@ def digest(seq: Sequence) -> str:
     return h.hexdigest()[:16]
 
 
-def study_definition(cfg: 'TunerConfig', train: Iterable[Sequence],
-                     test: Iterable[Sequence]) -> dict[str, Any]:
+def study_definition(cfg: 'TunerConfig', train: Iterable['Sequence'],
+                     test: Iterable['Sequence']) -> dict[str, Any]:
     """A JSON-able record of what the study's values mean."""
     obj = cfg.objective
     objective = {'metric': obj.metric, 'aggregate': obj.aggregate, 'k': obj.k,

@@ -60,6 +60,7 @@ class RespawnMode:
 TARGET_MODES: dict[str, Callable[[TargetConfig], TargetMode]] = {
     'live': lambda cfg: LiveMode(restartable=bool(cfg.command)),
     'respawn': lambda cfg: RespawnMode(),
+    'inprocess': lambda cfg: LiveMode(restartable=False),  # set, then a fresh pipeline
 }
 
 

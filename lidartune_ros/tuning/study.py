@@ -7,7 +7,7 @@ from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import optuna
@@ -28,9 +28,9 @@ from lidartune_ros.ports import as_declared
 from lidartune_ros.progress import scan_bar
 from lidartune_ros.report import outputs as report
 from lidartune_ros.report.write import Outcome, chosen_trial, write_outputs
-from lidartune_ros.tuning.dataset import Data
 from lidartune_ros.tuning.definition import study_definition
 from lidartune_ros.tuning.evaluator import Evaluator, SequenceScore, aggregate
+from lidartune_ros.tuning.result import StudyResult
 from lidartune_ros.tuning.search import make_sampler, trial_seed
 from lidartune_ros.tuning.space import (
     baseline,
@@ -52,6 +52,9 @@ from lidartune_ros.tuning.workers import (
     worker_id,
 )
 
+if TYPE_CHECKING:  # annotations only
+    from lidartune_ros.tuning.dataset import Data
+
 LOG = logging.getLogger('lidartune')
 
 
@@ -70,6 +73,12 @@ def sigterm_as_interrupt():
 class Control(Protocol):
     """How the outside world watches and steers a running study (the tuner's ROS side)."""
 
+    def started(self, tuner: 'Tuner') -> None:
+        """The study is open, no trial run yet."""
+
+    def stopped(self, finished: bool) -> None:
+        """The loop is over: ``finished``, or interrupted."""
+
     def trial_finished(self, study: optuna.Study, trial: optuna.trial.FrozenTrial,
                        best: optuna.trial.FrozenTrial | None) -> None: ...
 
@@ -78,6 +87,12 @@ class Control(Protocol):
 
 
 class NoControl:
+    def started(self, tuner) -> None:
+        pass
+
+    def stopped(self, finished: bool) -> None:
+        pass
+
     def trial_finished(self, study, trial, best) -> None:
         pass
 
@@ -89,7 +104,7 @@ class Tuner:
     """Owns the study and the evaluator; ``run`` tunes, ``finish`` evaluates the best trial
     and has the outputs written."""
 
-    def __init__(self, cfg: TunerConfig, evaluator: Evaluator, data: Data, out: Path,
+    def __init__(self, cfg: TunerConfig, evaluator: Evaluator, data: 'Data', out: Path,
                  storage: str, study_name: str, control: Control | None = None,
                  resume: str = 'check', writes_outputs: bool = True) -> None:
         self.cfg, self.evaluator, self.data, self.out = cfg, evaluator, data, out
@@ -308,14 +323,17 @@ class Tuner:
                 results.append(err)
         return results
 
-    def finish(self, evaluate: bool = True) -> str:
-        """Evaluate the best trial and write the outputs; return the summary. ``evaluate``
-        False (interrupted): no replay, the trials' own train scores."""
+    def finish(self, evaluate: bool = True) -> StudyResult:
+        """Evaluate the best trial and write the outputs. ``evaluate`` False (stopped
+        early): no replay, the trials' own train scores."""
         chosen = chosen_trial(self.out, self.study)
         outcome = self._evaluate(chosen) if evaluate else self._scored(chosen)
-        return write_outputs(self.out, self.study, chosen, self.evaluator.target.name,
-                             self.ros_params(chosen), self.cfg.objective.metric,
-                             unit_of(self.cfg.objective.metric), outcome)
+        params = self.ros_params(chosen)
+        summary = write_outputs(self.out, self.study, chosen, self.evaluator.target.name,
+                                params, self.cfg.objective.metric,
+                                unit_of(self.cfg.objective.metric), outcome)
+        return StudyResult(self.study_name, self.out, chosen.number, params, outcome.rows,
+                           outcome.failures, summary, outcome.evaluated, self.complete())
 
     def _evaluate(self, chosen: optuna.trial.FrozenTrial) -> Outcome:
         """Baseline and best replayed on every train (un-augmented) and test sequence."""

@@ -5,17 +5,15 @@ values take effect at the next ``~/reset`` (std_srvs/Trigger), which rebuilds th
 clears the map. Deskew uses the per-point time field when the cloud has a usable one;
 without (no field, constant, NaN) scans are registered without deskew, with one warning.
 
-A LiDAR-only pipeline has ``register_frame(points, times)`` and ``last_pose``; a
-LiDAR-inertial one (:class:`Inertial`) takes IMU messages from ``imu_topic`` and scans with
-absolute per-point times. A scan waits until an IMU message stamped at or after its end has
-come (the player sends the one after each scan's stamp with it; :class:`ImuGate`), then the
-IMU messages up to its end go to the pipeline, then the scan.
+The node runs a :class:`~lidartune_ros.pipelines.spec.Pipeline`. A LiDAR-inertial one takes
+IMU messages from ``imu_topic`` and scans with absolute per-point times. A scan waits until
+an IMU message stamped at or after its end has come (the player sends the one after each
+scan's stamp with it; :class:`ImuGate`), then the IMU messages up to its end go to the
+pipeline, then the scan.
 """
 
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any, Protocol
 
 import numpy as np
 import rclpy
@@ -36,34 +34,12 @@ from std_srvs.srv import Trigger
 from lidartune_ros.data import pointcloud
 from lidartune_ros.data.conversions import stamp_ns
 from lidartune_ros.errors import SequenceError
+from lidartune_ros.pipelines.spec import Inertial, LidarOdometry, Pipeline, Tunable
 from lidartune_ros.ros.messages import imu_from_msg, to_odometry_msg
 from lidartune_ros.ros.nodes.imu_gate import ImuGate
 
 FRAMES = {'base_frame': '', 'lidar_odom_frame': 'odom_lidar'}
 IMU_QUEUE = 5000  # IMU messages the node holds: seconds at 1 kHz
-
-
-class Inertial(Protocol):
-    """A LiDAR-inertial pipeline."""
-
-    last_pose: np.ndarray
-
-    def add_imu(self, stamp_ns: int, acceleration: np.ndarray,
-                angular_velocity: np.ndarray) -> None: ...
-
-    def register_scan(self, points: np.ndarray, times_ns: np.ndarray, stamp_ns: int) -> None:
-        """``points``: the cloud's structured points; ``times_ns``: each point's absolute
-        time, empty when the cloud has none."""
-
-
-@dataclass(frozen=True)
-class Tunable:
-    """A pipeline parameter: default, bounds, description."""
-
-    default: float | int | bool | str
-    low: float | int | None = None
-    high: float | int | None = None
-    description: str = ''
 
 
 def descriptor(name: str, spec: Tunable) -> ParameterDescriptor:
@@ -79,30 +55,21 @@ def descriptor(name: str, spec: Tunable) -> ParameterDescriptor:
     return desc
 
 
-def sectioned_config(config: Any, values: dict) -> Any:
-    """Set dotted values (``section.key``) on a pydantic config with sections, e.g. KISSConfig."""
-    for name, value in values.items():
-        section, key = name.split('.')
-        setattr(getattr(config, section), key, value)
-    return config
-
-
 class OdometryNode(Node):
     """Wiring only: parameters, one subscription, one publisher, the reset service."""
 
-    def __init__(self, name: str, odom_topic: str, tunables: dict[str, Tunable],
-                 build: Callable[[dict], Any], inertial: bool = False,
-                 ranges: tuple[str, str] | None = ('data.min_range', 'data.max_range'),
-                 setup: Callable[[Node], tuple[dict[str, Tunable], Callable[[dict], Any]]]
-                 | None = None, **kwargs) -> None:
-        """``ranges``: a (min, max) pair of tunables to keep ordered; ``setup``: for a node
-        whose tunables depend on its read-only parameters, a function of the node that
-        declares those and returns the tunables and the build."""
-        super().__init__(name, **kwargs)
-        if setup is not None:
-            tunables, build = setup(self)
-        self._tunables, self._build_pipeline, self._ranges = tunables, build, ranges
-        for param, spec in tunables.items():
+    def __init__(self, pipeline: Pipeline | Callable[[Node], Pipeline], node_name: str = '',
+                 **kwargs) -> None:
+        """``pipeline``, or for a node whose pipeline depends on its read-only parameters,
+        a function of the node that declares those and returns the pipeline (the node's
+        name then ``node_name``)."""
+        super().__init__(pipeline.node if isinstance(pipeline, Pipeline) else node_name,
+                         **kwargs)
+        if not isinstance(pipeline, Pipeline):
+            pipeline = pipeline(self)
+        self.pipeline = pipeline
+        self._tunables = pipeline.tunables
+        for param, spec in pipeline.tunables.items():
             self.declare_parameter(param, spec.default, descriptor(param, spec))
         for param, default in FRAMES.items():
             self.declare_parameter(param, default, ParameterDescriptor(read_only=True))
@@ -115,33 +82,31 @@ class OdometryNode(Node):
             depth=self.get_parameter('qos_depth').value, history=HistoryPolicy.KEEP_LAST,
             reliability=(ReliabilityPolicy.RELIABLE if self.get_parameter('qos_reliable').value
                          else ReliabilityPolicy.BEST_EFFORT))
-        self._odom_pub = self.create_publisher(Odometry, odom_topic, qos)
+        self._odom_pub = self.create_publisher(Odometry, pipeline.odom_topic, qos)
         self.create_subscription(PointCloud2, 'pointcloud_topic', self._on_cloud, qos)
-        self._imu_sub = None if not inertial else self.create_subscription(
+        self._imu_sub = None if not pipeline.inertial else self.create_subscription(
             Imu, 'imu_topic', self._on_imu, QoSProfile(
                 depth=IMU_QUEUE, history=HistoryPolicy.KEEP_LAST, reliability=qos.reliability))
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._odometry = self._build()
         self._warned_no_times = self._warned_late_imu = False
         self._gate = ImuGate()
-        if inertial:  # a scan the IMU never covers goes on after ImuGate.wait_s
+        if pipeline.inertial:  # a scan the IMU never covers goes on after ImuGate.wait_s
             self.create_timer(self._gate.wait_s / 4, self._on_gate_timer)
 
     def _values(self) -> dict:
         return {name: self.get_parameter(name).value for name in self._tunables}
 
-    def _build(self) -> Any:
-        return self._build_pipeline(self._values())
+    def _build(self) -> LidarOdometry | Inertial:
+        return self.pipeline.build(self._values())
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
         values = self._values()
         for param in params:
             if param.name in self._tunables:
                 values[param.name] = param.value
-        low, high = self._ranges or (None, None)
-        if low is not None and values[low] >= values[high]:
-            return SetParametersResult(successful=False, reason=f'{low} must be below {high}')
-        return SetParametersResult(successful=True)
+        reason = self.pipeline.out_of_order(values)
+        return SetParametersResult(successful=not reason, reason=reason)
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response):
         self._odometry = self._build()
@@ -218,16 +183,18 @@ class OdometryNode(Node):
                 self._keep_imu(taken[0])
 
 
-def entry_point(name: str, odom_topic: str, tunables: dict[str, Tunable],
-                build: Callable[[dict], Any], doc: str,
-                **options: Any) -> Callable[[list[str] | None], int]:
-    """``main`` of a bundled node: ``--help``, the loopback environment, spin until done."""
+def entry_point(pipeline: Pipeline | Callable[[Node], Pipeline], doc: str,
+                node_name: str = '') -> Callable[[list[str] | None], int]:
+    """``main`` of a bundled node running ``pipeline`` (or the one a function of the node
+    named ``node_name`` gives): ``--help``, spin until done."""
+    name = node_name or pipeline.node
+
     def main(argv: list[str] | None = None) -> int:
         argv = sys.argv if argv is None else argv
         if '--help' in argv or '-h' in argv:
             print(f'usage: {name} [--ros-args ...]\n\n{doc.strip()}')
             return 0
-        return spin(lambda: OdometryNode(name, odom_topic, tunables, build, **options), argv)
+        return spin(lambda: OdometryNode(pipeline, node_name=name), argv)
     return main
 
 

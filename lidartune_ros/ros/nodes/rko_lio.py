@@ -7,51 +7,7 @@ identity). RKO-LIO's own ROS node reads its parameters only at start-up; this on
 them live, new values taking effect at the next ``~/reset``.
 """
 
-import numpy as np
-from rko_lio.lio import LIO, LIOConfig
+from lidartune_ros.pipelines.rko_lio import PIPELINE
+from lidartune_ros.ros.nodes.odometry_node import entry_point
 
-from lidartune_ros.data import pointcloud
-from lidartune_ros.ros.nodes.odometry_node import Tunable, entry_point
-
-TUNABLES: dict[str, Tunable] = {
-    'deskew': Tunable(True, description='motion-compensate each sweep with the IMU'),
-    'max_iterations': Tunable(100, 1, 1000, 'scan matching iterations at most'),
-    'voxel_size': Tunable(1.0, 0.05, 10.0, 'map voxel size [m]'),
-    'max_range': Tunable(100.0, 1.0, 500.0, 'points farther than this are dropped [m]'),
-    'min_range': Tunable(1.0, 0.0, 50.0, 'points closer than this are dropped [m]'),
-    'convergence_criterion': Tunable(1e-5, 1e-9, 1.0,
-                                     'matching stops when the relative cost change is below'),
-    'max_correspondence_distance': Tunable(0.5, 0.01, 10.0,
-                                           'points farther from the map are not matched [m]'),
-    'max_num_threads': Tunable(0, 0, 256, 'matching threads, 0 = all cores'),
-    'initialization_phase': Tunable(False, description='estimate gravity and biases over '
-                                                      'the first two scans (sensor at rest)'),
-    'max_expected_jerk': Tunable(3.0, 0.01, 100.0, 'largest jerk the motion prior allows '
-                                                   '[m/s^3]'),
-    'double_downsample': Tunable(True, description='downsample each scan twice before '
-                                                   'matching (off may help sparse LiDARs)'),
-    'min_beta': Tunable(200.0, -1.0, 1e5, 'least weight of the orientation regulariser '
-                                          '(-1: off)'),
-}
-
-
-class RkoLio:
-    """The :class:`~lidartune_ros.ros.nodes.odometry_node.Inertial` face of RKO-LIO."""
-
-    def __init__(self, values: dict) -> None:
-        self.lio = LIO(LIOConfig(**values))
-        self.last_pose = np.eye(4)
-
-    def add_imu(self, stamp_ns: int, acceleration: np.ndarray,
-                angular_velocity: np.ndarray) -> None:
-        self.lio.add_imu_measurement(acceleration=acceleration,
-                                     angular_velocity=angular_velocity, time=stamp_ns)
-
-    def register_scan(self, points: np.ndarray, times_ns: np.ndarray, stamp_ns: int) -> None:
-        times = times_ns if len(times_ns) else np.full(len(points), stamp_ns, np.int64)
-        self.lio.register_scan(pointcloud.xyz(points), times)
-        self.last_pose = self.lio.pose()
-
-
-main = entry_point('rko_lio_node', 'rko_lio/odometry', TUNABLES, RkoLio, __doc__,
-                   inertial=True, ranges=('min_range', 'max_range'))
+main = entry_point(PIPELINE, __doc__)

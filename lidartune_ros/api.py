@@ -1,0 +1,105 @@
+"""The study from Python, beside the ``lidartune tune`` command::
+
+    import lidartune_ros
+    result = lidartune_ros.tune(lidartune_ros.load_config('config/demo.yaml'), out='out')
+    print(result.best_params, result.improvement('test'))
+"""
+
+import logging
+import tempfile
+from contextlib import ExitStack, nullcontext
+from pathlib import Path
+
+from lidartune_ros.config import TunerConfig, load_config
+from lidartune_ros.errors import ConfigError, StudyError
+from lidartune_ros.pipelines import pipeline_for
+from lidartune_ros.pipelines.target import InProcessTarget
+from lidartune_ros.ports import PlayerPort, TargetPort
+from lidartune_ros.tuning.dataset import load_data
+from lidartune_ros.tuning.evaluator import Evaluator
+from lidartune_ros.tuning.result import StudyResult
+from lidartune_ros.tuning.storage_url import mask_url
+from lidartune_ros.tuning.study import Control, Tuner
+
+LOG = logging.getLogger('lidartune')
+RESUME = ('check', 'new', 'force')
+
+
+def tune(run: TunerConfig, target: TargetPort | None = None, player: PlayerPort | None = None,
+         control: Control | None = None, *, out: Path | str = 'out', resume: str = 'check',
+         pool_worker: bool = False) -> StudyResult:
+    """Tune ``run`` (a loaded config, overrides applied) and write the outputs into ``out``.
+
+    ``target`` and ``player`` default to the config's: the in-process pipeline
+    (``target.mode: inprocess``), or its ROS node and a player on the network it names.
+    ``control`` watches and steers the study (the tuner node's services). ``resume``:
+    ``check`` (resume a study of the same definition, refuse another), ``new`` (a study of
+    a new name) or ``force``. A ``pool_worker`` runs trials of a study that another process
+    owns and writes no outputs. Ctrl-C FAILs the running trial and returns what the trials
+    so far found (``interrupted``); ``study.timeout_min`` returns early the same way."""
+    if resume not in RESUME:
+        raise ConfigError(f'resume: must be one of {", ".join(RESUME)}, got {resume!r}')
+    out = Path(out).resolve()
+    check_out(out)
+    storage = run.study.storage or f'sqlite:///{out / "study.db"}'
+    ports = _ports(run, out) if target is None or player is None else nullcontext((target, player))
+    data = load_data(run, out / 'cache')
+    LOG.info('study %s on %s: %d training runs (%d with augmentation), %d test sequences',
+             run.study.name, mask_url(storage), len(data.train),
+             len(data.train) - len(data.train_raw), len(data.test))
+    with ExitStack() as stack:
+        target, player = stack.enter_context(ports)
+        evaluator = Evaluator(run, target, player)
+        evaluator.begin()
+        tuner = Tuner(run, evaluator, data, out, storage, run.study.name, control=control,
+                      resume=resume, writes_outputs=not pool_worker)
+        return _run(tuner, pool_worker)
+
+
+def _run(tuner: Tuner, pool_worker: bool) -> StudyResult:
+    """The trials, then the outputs: evaluated when the study is complete."""
+    tuner.control.started(tuner)
+    finished = False
+    try:
+        tuner.run(tuner.cfg.study.n_trials, tuner.cfg.study.timeout_min)
+        finished = True
+    except KeyboardInterrupt:
+        LOG.warning('interrupted: the running trial is marked FAIL; writing the outputs '
+                    '(Ctrl-C again to skip them)')
+    finally:
+        tuner.control.stopped(finished)
+    if pool_worker:
+        return StudyResult(tuner.study_name, tuner.out, complete=tuner.complete(),
+                           interrupted=not finished)
+    if not finished:  # the outputs for the trials so far, without replaying anything
+        try:
+            result = tuner.finish(evaluate=False)
+        except StudyError:  # no trial completed: trials.csv is written, nothing else to say
+            return StudyResult(tuner.study_name, tuner.out, interrupted=True)
+        return StudyResult(**{**vars(result), 'interrupted': True})
+    return tuner.finish(evaluate=tuner.complete())  # timed out: the trials so far, no replay
+
+
+def _ports(run: TunerConfig, out: Path):
+    """The config's target and player: in this process (the pipeline imported now), or a ROS
+    node when entered (rclpy imported only then)."""
+    if run.target.mode == 'inprocess':
+        try:
+            target = InProcessTarget(pipeline_for(run.target.pipeline, run.base_dir))
+        except ConfigError as err:
+            raise ConfigError(f'target.pipeline: {err}') from None
+        return nullcontext((target, target))
+    from lidartune_ros.ros.session import ros_ports  # noqa: PLC0415 - ROS only for a node
+    return ros_ports(run, out)
+
+
+def check_out(out: Path) -> None:
+    """``out`` exists and takes files, or one ConfigError."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=out).close()
+    except OSError as err:
+        raise ConfigError(f'--out {out}: not writable: {err.strerror}') from None
+
+
+__all__ = ['StudyResult', 'load_config', 'tune']

@@ -1,0 +1,85 @@
+"""An odometry pipeline as the tuner sees it, without ROS: its tunable parameters and how
+to build it from their values. The bundled ROS nodes (``ros/nodes``) and the in-process
+target (``target.mode: inprocess``) run the same :class:`Pipeline`."""
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Tunable:
+    """A pipeline parameter: default, bounds, description."""
+
+    default: float | int | bool | str
+    low: float | int | None = None
+    high: float | int | None = None
+    description: str = ''
+
+    def refusal(self, name: str, value: Any) -> str:
+        """Why ``value`` is outside the bounds, or ''."""
+        if self.low is not None and not self.low <= value <= self.high:
+            return f'{name}: {value} is outside [{self.low}, {self.high}]'
+        return ''
+
+    @property
+    def kind(self) -> str:
+        """Its ROS parameter type: ``bool``, ``integer``, ``double`` or ``string``."""
+        return {bool: 'bool', int: 'integer', float: 'double'}.get(type(self.default), 'string')
+
+
+class LidarOdometry(Protocol):
+    """A LiDAR-only pipeline (KISS-ICP's face)."""
+
+    last_pose: np.ndarray
+
+    def register_frame(self, points: np.ndarray, times: np.ndarray) -> Any:
+        """``points``: N x 3; ``times``: each point's time in the sweep, empty for none."""
+
+
+class Inertial(Protocol):
+    """A LiDAR-inertial pipeline."""
+
+    last_pose: np.ndarray
+
+    def add_imu(self, stamp_ns: int, acceleration: np.ndarray,
+                angular_velocity: np.ndarray) -> None: ...
+
+    def register_scan(self, points: np.ndarray, times_ns: np.ndarray, stamp_ns: int) -> None:
+        """``points``: the cloud's structured points; ``times_ns``: each point's absolute
+        time, empty when the cloud has none."""
+
+
+@dataclass(frozen=True)
+class Pipeline:
+    """``build(values)`` makes a fresh pipeline (an empty map) from every tunable's value;
+    ``node`` and ``odom_topic`` are the bundled ROS node's that runs it; ``ranges``: a
+    (min, max) pair of tunables to keep ordered."""
+
+    name: str
+    node: str
+    odom_topic: str
+    tunables: Mapping[str, Tunable]
+    build: Callable[[dict], LidarOdometry | Inertial]
+    inertial: bool = False
+    ranges: tuple[str, str] | None = ('data.min_range', 'data.max_range')
+
+    def defaults(self) -> dict[str, Any]:
+        return {name: spec.default for name, spec in self.tunables.items()}
+
+    def out_of_order(self, values: Mapping[str, Any]) -> str:
+        """Why ``values`` (every tunable's) break the ``ranges`` pair's order, or ''."""
+        low, high = self.ranges or (None, None)
+        if low is not None and values[low] >= values[high]:
+            return f'{low} must be below {high}'
+        return ''
+
+
+def sectioned_config(config: Any, values: dict) -> Any:
+    """Set dotted values (``section.key``) on a pydantic config with sections, e.g. KISSConfig."""
+    for name, value in values.items():
+        section, key = name.split('.')
+        setattr(getattr(config, section), key, value)
+    return config
