@@ -10,6 +10,8 @@ from lidartune_ros.config import ObjectiveConfig, ReplayConfig, TargetConfig, Tu
 from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.errors import NodeError
+from lidartune_ros.pipelines import pipeline_for
+from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.ros.environment import ros_environment
 from lidartune_ros.ros.replay import LockstepPlayer
 from lidartune_ros.ros.target import Target
@@ -32,24 +34,29 @@ class Bundled:
     node: str = ''               # its ROS name when not the key's
     rate: float = 2.0            # of the paced replay: the node must keep up (queue depth 10)
     resets: bool = True          # a reset gives a fresh pipeline (GenZ-ICP: not in-process)
+    pipeline: str = ''           # its pipeline for target.mode inprocess
 
 
 def _evalio(pipeline: str, knob: str, values: tuple, *options: str,
             rate: float = 2.0, inertial: bool = False) -> Bundled:
     return Bundled(['lidartune', 'evalio-node'], '/evalio/odometry', knob,
                    ('-p', f'pipeline:={pipeline}', '-r', 'imu_topic:=/imu', *options), '',
-                   inertial, values, '/evalio_node', rate, resets=pipeline != 'genz')
+                   inertial, values, '/evalio_node', rate, resets=pipeline != 'genz',
+                   pipeline=f'evalio:{pipeline}')
 
 
 NODES = {
-    'kiss_icp_node': Bundled(['lidartune', 'kiss-icp-node'], '/kiss/odometry'),
+    'kiss_icp_node': Bundled(['lidartune', 'kiss-icp-node'], '/kiss/odometry',
+                             pipeline='kiss'),
     'genz_icp_node': Bundled(['lidartune', 'genz-icp-node'], '/genz/odometry',
-                             options=('-p', 'data.deskew:=true'), resets=False),
+                             options=('-p', 'data.deskew:=true'), resets=False,
+                             pipeline='genz'),
     'rko_lio_node': Bundled(['lidartune', 'rko-lio-node'], '/rko_lio/odometry', 'voxel_size',
                             ('-p', 'deskew:=true', '-p', 'max_num_threads:=1',
-                             '-r', 'imu_topic:=/imu'), 'deskew', True),
+                             '-r', 'imu_topic:=/imu'), 'deskew', True, pipeline='rko_lio'),
     'genz_lio_node': Bundled(['lidartune', 'genz-lio-node'], '/genz_lio/odometry',
-                             options=('-r', 'imu_topic:=/imu'), deskew='', inertial=True),
+                             options=('-r', 'imu_topic:=/imu'), deskew='', inertial=True,
+                             pipeline='genz_lio'),
     'evalio kiss': _evalio('kiss', 'voxel_size', (1.0, 0.4), '-p', 'max_num_threads:=1'),
     'evalio loam': _evalio('loam', 'max_planar_feats_per_sector', (50, 10)),
     'evalio mad': _evalio('mad', 'b_max', (0.2, 0.4), '-p', 'num_threads:=1',
@@ -165,6 +172,29 @@ def test_every_mode_and_player_applies_the_values_on_a_clean_node(node, mode, se
     for name in REPLAYS:  # lockstep with 1 or 2 in flight and paced replay: the same poses
         np.testing.assert_allclose(runs[name][0], runs['lockstep window 1'][0], atol=1e-6,
                                    err_msg=name)
+
+
+def test_in_process_the_pipeline_gives_the_nodes_trajectory(node, seq_of, request):
+    """``target.mode: inprocess`` runs what the node runs: its parameters under the same
+    names, and the node's values on the same scans give the node's poses (measured: a gap of
+    0 m for every pipeline but GenZ-ICP's two builds, FORM's 3e-15 m)."""
+    target, player, _, spec = node
+    if not spec.resets:
+        request.applymarker(pytest.mark.xfail(strict=True, reason=(
+            'GenZ-ICP keeps state across pipeline instances in one process: a fresh one '
+            'in another process gives other poses (2-8 cm over 12 scans)')))
+    seq = _first(seq_of(spec), 12)
+    ours = InProcessTarget(pipeline_for(spec.pipeline))
+    described = target.describe()
+    assert set(ours.describe()) <= set(described)
+    values = target.get(list(ours.describe()))
+    target.reset()
+    theirs = player.play(seq, alive=target.alive, window=1).trajectory
+    ours.start(values)
+    mine = ours.play(seq).trajectory
+    assert np.array_equal(mine.stamps_ns, theirs.stamps_ns)
+    gap = np.abs(mine.positions - theirs.positions).max()
+    assert gap < 1e-9, gap
 
 
 def test_the_knob_is_declared_ranged_and_a_value_outside_is_refused(node):
