@@ -7,9 +7,9 @@ forest, highway and corridor scenes (VLP-16), and the HDL-64 and OS1-128 (urban)
 one study per configuration: tuned without augmentation (``none``), and tuned with the
 ``paper``, ``smooth``, ``domain`` and ``degenerate`` models (``--copies`` copies of each
 training sequence, half reversed). The tuner's own study loop (TPE, trial 0 = the defaults)
-over an in-process KISS-ICP (``inprocess.py``); the chosen set is the study's best (training
-objective, copies included), then scored on the raw training sequences and on every test
-domain.
+over the in-process KISS-ICP (``target.mode: inprocess``); the chosen set is the study's best
+(training objective, copies included), then scored on the raw training sequences and on every
+test domain.
 
     python benchmarks/cross_domain.py --out DIR [--seeds 0 1 2]
         [--models none paper smooth domain degenerate] [--trials 20] [--scans 40]
@@ -31,7 +31,6 @@ from pathlib import Path
 
 import numpy as np
 import optuna
-from inprocess import InProcessKiss
 from reproduction import KITTI, TEST, TRAIN, change, lidartune
 
 from lidartune_ros.config import AugmentConfig, parse_config
@@ -39,7 +38,8 @@ from lidartune_ros.data.augment import augmented_copies
 from lidartune_ros.data.bag import read_sequence
 from lidartune_ros.data.ground_truth import GroundTruthSource
 from lidartune_ros.errors import LidartuneError
-from lidartune_ros.pipelines.kiss_icp import TUNABLES
+from lidartune_ros.pipelines.kiss_icp import PIPELINE, TUNABLES
+from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.tuning.dataset import Data
 from lidartune_ros.tuning.evaluator import Evaluator
 from lidartune_ros.tuning.study import Tuner
@@ -82,7 +82,8 @@ def config(name: str, seed: int, n_trials: int, lengths: list[float],
     return parse_config({
         'study': {'name': name, 'n_trials': n_trials,
                   'sampler': {'type': 'tpe', 'seed': seed, 'n_startup_trials': 8}},
-        'target': {'node': '/kiss_icp_node'}, 'parameters': SPACE, 'fixed': FIXED,
+        'target': {'mode': 'inprocess', 'pipeline': 'kiss'}, 'parameters': SPACE,
+        'fixed': FIXED,
         'data': {'train': ['simulated']},
         'objective': {'metric': 'kitti', 'lengths': lengths, 'aggregate': aggregate}})
 
@@ -103,7 +104,7 @@ def tune(out: Path, model: str, seed: int, args: argparse.Namespace) -> dict:
         for seq in train:
             runs += augmented_copies(seq, augment)
     cfg = config(name, seed, args.trials, args.lengths, args.aggregate)
-    node = InProcessKiss(FIXED)
+    node = InProcessTarget(PIPELINE)
     work = out / 'studies' / name
     work.mkdir(parents=True, exist_ok=True)
     tuner = Tuner(cfg, Evaluator(cfg, node, node), Data(runs, train, []), work,
@@ -128,7 +129,7 @@ def score(out: Path, params: dict, where: tuple[str, str], trajectories: list[st
     if cached.is_file():
         return json.loads(cached.read_text())
     cfg = config('score', 0, 1, lengths)
-    node = InProcessKiss(FIXED)
+    node = InProcessTarget(PIPELINE)
     evaluator = Evaluator(cfg, node, node)
     values = {}
     for trajectory in trajectories:

@@ -7,30 +7,28 @@ drive at speed from its first sweep (``--from-rest-s 0``), and along KITTI 00.
 """
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
-from kiss_icp.kiss_icp import KissICP
 from reproduction import KITTI
 
 from lidartune_ros.data import pointcloud
 from lidartune_ros.data.deskew import deskew
-from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.metrics import evaluate
-from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
+from lidartune_ros.pipelines.kiss_icp import PIPELINE
+from lidartune_ros.pipelines.target import replay_in_process
 from lidartune_ros.simulate import simulate
 
 
 def rpe_per_m(seq, own_deskew: bool, truth: bool = False) -> float:
-    values = {**{n: t.default for n, t in TUNABLES.items()}, 'data.deskew': own_deskew,
-              'registration.max_num_threads': 1}
-    odometry, poses = KissICP(kiss_config(values)), []
-    for i, cloud in enumerate(seq.clouds):
-        xyz = deskew(cloud, int(seq.stamps_ns[i]), seq.gt) if truth else \
-            pointcloud.xyz(cloud).astype(np.float64)
-        odometry.register_frame(xyz, cloud['t'].astype(np.float64))
-        poses.append(odometry.last_pose.copy())
+    if truth:  # each point where it was at the sweep's end (float32, as a driver sends it)
+        seq = replace(seq, clouds=tuple(
+            pointcloud.with_xyz(cloud, deskew(cloud, int(stamp), seq.gt))
+            for cloud, stamp in zip(seq.clouds, seq.stamps_ns)))
+    played = replay_in_process(PIPELINE, seq, {'data.deskew': own_deskew,
+                                               'registration.max_num_threads': 1})
     step = np.linalg.norm(np.diff(seq.gt.positions, axis=0), axis=1).mean()
-    return evaluate('rpe', seq.gt, Trajectory(seq.stamps_ns, np.array(poses))).value / step
+    return evaluate('rpe', seq.gt, played.trajectory).value / step
 
 
 def main() -> None:

@@ -41,7 +41,8 @@ import numpy as np
 
 from lidartune_ros.config import ObjectiveConfig, ReplayConfig, TargetConfig, TunerConfig
 from lidartune_ros.data import pointcloud
-from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
+from lidartune_ros.pipelines import pipeline_for
+from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.ros.environment import apply_ros_environment, ros_environment
 from lidartune_ros.simulate import simulate
 
@@ -83,44 +84,31 @@ def evalio_conversions(seq) -> list[tuple[float, float]]:
 
 
 class Direct:
-    """The pipeline in-process, scan by scan: ``step(k)`` registers scan ``k`` (RKO-LIO: with
-    the IMU before it; evalio: converted before the clock) and returns its time [s]."""
+    """The pipeline in-process, scan by scan: ``step(k)`` registers scan ``k`` through the
+    in-process target (``target.mode: inprocess``: RKO-LIO with the IMU before it) and returns
+    its time [s]; evalio's with its conversion before the clock (``evalio_conversions`` times
+    that apart)."""
+
+    PIPELINES = {'kiss_icp_node': 'kiss', 'rko_lio_node': 'rko_lio'}
 
     def __init__(self, seq, name: str) -> None:
-        self.seq, self.name, self.imu_done = seq, name, 0
+        self.seq, self.name = seq, name
         _, _, voxel, threads = NODES[name]
         if name == 'evalio_node':
             self.odometry = evalio_kiss()
-        elif name == 'kiss_icp_node':
-            from kiss_icp.kiss_icp import KissICP
-            values = {n: t.default for n, t in TUNABLES.items()} | {voxel: 1.0, threads: 1}
-            self.odometry = KissICP(kiss_config(values))
-        else:
-            from lidartune_ros.pipelines import rko_lio
-            values = {n: t.default for n, t in rko_lio.TUNABLES.items()} | {voxel: 1.0,
-                                                                           threads: 1}
-            self.odometry = rko_lio.RkoLio(values)
+            return
+        self.target = InProcessTarget(pipeline_for(self.PIPELINES[name]))
+        self.target.start({voxel: 1.0, threads: 1})
 
     def step(self, k: int) -> float:
-        cloud, stamp, seq = self.seq.clouds[k], int(self.seq.stamps_ns[k]), self.seq
-        times = cloud['t'].astype(np.float64)
-        if self.name == 'evalio_node':
-            scan = self.odometry.measurement(
-                cloud, pointcloud.absolute_times_ns(cloud, times, stamp), stamp)
-            start = time.perf_counter()
-            self.odometry.pipe.add_lidar(scan)
-            return time.perf_counter() - start
+        if self.name != 'evalio_node':
+            return self.target.register(self.seq, k)
+        cloud, stamp = self.seq.clouds[k], int(self.seq.stamps_ns[k])
+        scan = self.odometry.measurement(
+            cloud, pointcloud.absolute_times_ns(cloud, cloud['t'].astype(np.float64), stamp),
+            stamp)
         start = time.perf_counter()
-        if self.name == 'kiss_icp_node':
-            self.odometry.register_frame(pointcloud.xyz(cloud), times)
-        else:
-            due = int(np.searchsorted(seq.imu.stamps_ns, stamp, side='right'))
-            for i in range(self.imu_done, due):
-                self.odometry.add_imu(int(seq.imu.stamps_ns[i]), seq.imu.linear_acceleration[i],
-                                      seq.imu.angular_velocity[i])
-            self.imu_done = due
-            self.odometry.register_scan(cloud, pointcloud.absolute_times_ns(
-                cloud, times, stamp), stamp)
+        self.odometry.pipe.add_lidar(scan)
         return time.perf_counter() - start
 
 

@@ -23,28 +23,22 @@ import argparse
 from dataclasses import replace
 
 import numpy as np
-from kiss_icp.kiss_icp import KissICP
 
 from lidartune_ros.config import AUGMENT_MODELS, AugmentConfig
-from lidartune_ros.data import pointcloud
 from lidartune_ros.data.augment import augmented_copy, reverse
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.metrics import evaluate
 from lidartune_ros.metrics.kitti import kitti_rte
-from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
+from lidartune_ros.pipelines.kiss_icp import PIPELINE
+from lidartune_ros.pipelines.target import replay_in_process
 from lidartune_ros.simulate import simulate
 
 LENGTHS = [10, 20, 30, 40]
 
 
 def odometry(seq, deskew: bool) -> Trajectory:
-    values = {n: t.default for n, t in TUNABLES.items()} | {
-        'data.deskew': deskew, 'data.max_range': 100.0, 'registration.max_num_threads': 1}
-    kiss, poses = KissICP(kiss_config(values)), []
-    for cloud in seq.clouds:
-        kiss.register_frame(pointcloud.xyz(cloud), cloud['t'].astype(np.float64))
-        poses.append(kiss.last_pose.copy())
-    return Trajectory(seq.stamps_ns, np.array(poses))
+    return replay_in_process(PIPELINE, seq, {'data.deskew': deskew, 'data.max_range': 100.0,
+                                             'registration.max_num_threads': 1}).trajectory
 
 
 def error(gt: Trajectory, est: Trajectory, from_end: bool = False) -> float:

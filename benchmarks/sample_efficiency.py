@@ -19,11 +19,12 @@ import time
 
 import numpy as np
 import optuna
-from inprocess import InProcessKiss
 from testbed import run
 
 from lidartune_ros.config import ParamSpec, ReplayConfig, SamplerConfig
 from lidartune_ros.metrics import kitti_rte
+from lidartune_ros.pipelines.kiss_icp import PIPELINE
+from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.share import shipped_space
 from lidartune_ros.simulate import simulate
 from lidartune_ros.tuning.search import make_sampler
@@ -38,7 +39,7 @@ SCAN_TIMEOUT_S = ReplayConfig().scan_timeout_s  # a slower scan FAILs the trial,
 
 
 def spaces() -> dict[str, dict[str, ParamSpec]]:
-    declared = InProcessKiss().describe()
+    declared = InProcessTarget(PIPELINE).describe()
     return {'demo': SPACE,
             'curated': {k: ParamSpec(**v) for k, v in shipped_space('kiss_icp_node').items()},
             'narrowed': infer_space(declared)[0],

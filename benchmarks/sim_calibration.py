@@ -32,13 +32,14 @@ from pathlib import Path
 
 import numpy as np
 import small_gicp
-from kiss_icp.kiss_icp import KissICP
 from scipy.spatial import cKDTree
 from scipy.stats import wasserstein_distance
 
 from lidartune_ros.data import pointcloud
+from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.trajectory import Trajectory, write_kitti
-from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
+from lidartune_ros.pipelines.kiss_icp import PIPELINE
+from lidartune_ros.pipelines.target import replay_in_process
 from lidartune_ros.simulate import simulate
 from lidartune_ros.simulate.motion import KITTI_TR
 
@@ -101,13 +102,10 @@ def pair_errors(scans: list[np.ndarray], truth: np.ndarray) -> np.ndarray:
 def kiss_errors(scans: list[np.ndarray], truth: np.ndarray,
                 values: dict | None = None) -> np.ndarray:
     """Translation error [m] of each KISS-ICP step (its defaults but ``values``, deskew off)."""
-    values = {name: spec.default for name, spec in TUNABLES.items()} | {'data.deskew': False,
-                                                                        **(values or {})}
-    odometry, poses = KissICP(kiss_config(values)), []
-    for xyz in scans:
-        odometry.register_frame(xyz, np.zeros(0))
-        poses.append(odometry.last_pose.copy())
-    poses = np.array(poses)
+    clouds = [np.rec.fromarrays(xyz.T.astype(np.float32), names='x,y,z') for xyz in scans]
+    seq = Sequence('scans', np.arange(len(scans)) * 100_000_000, clouds)  # float32: lossless
+    poses = replay_in_process(PIPELINE, seq, {'data.deskew': False, **(values or {})}
+                              ).trajectory.poses
     est = np.linalg.inv(poses[:-1]) @ poses[1:]
     true = np.linalg.inv(truth[:-1]) @ truth[1:]
     return np.linalg.norm((np.linalg.inv(true) @ est)[:, :3, 3], axis=1)

@@ -7,18 +7,15 @@
     python benchmarks/testbed.py
 """
 
-import time
 
 import numpy as np
-from kiss_icp.kiss_icp import KissICP
 
-from lidartune_ros.data import pointcloud
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.metrics import kitti_rte
-from lidartune_ros.pipelines.kiss_icp import TUNABLES, kiss_config
+from lidartune_ros.pipelines.kiss_icp import PIPELINE
+from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.simulate import simulate
 
-DEFAULTS = {name: spec.default for name, spec in TUNABLES.items()}
 TUNED_VLP16 = {'mapping.voxel_size': 1.89, 'adaptive_threshold.initial_threshold': 1.27,
                'mapping.max_points_per_voxel': 19, 'data.deskew': False}
 
@@ -26,14 +23,13 @@ TUNED_VLP16 = {'mapping.voxel_size': 1.89, 'adaptive_threshold.initial_threshold
 def run(seq, values, scan_timeout_s: float = np.inf) -> Trajectory:
     """KISS-ICP over ``seq``; TimeoutError when a scan takes longer than ``scan_timeout_s``
     (what the tuner's replay would FAIL after ``replay.scan_timeout_s``)."""
-    odometry, poses = KissICP(kiss_config({**DEFAULTS, **values})), []
-    for cloud in seq.clouds:
-        start = time.perf_counter()
-        odometry.register_frame(pointcloud.xyz(cloud), cloud['t'].astype(np.float64))
-        if time.perf_counter() - start > scan_timeout_s:
+    target = InProcessTarget(PIPELINE)
+    target.start(values)
+
+    def in_time(done: int) -> None:
+        if target.times[-1] > scan_timeout_s:
             raise TimeoutError(f'a scan took over {scan_timeout_s:g} s')
-        poses.append(odometry.last_pose.copy())
-    return Trajectory(seq.stamps_ns, np.array(poses))
+    return target.play(seq, progress=in_time).trajectory
 
 
 def main() -> None:

@@ -1,10 +1,10 @@
 """Issue 27: time to quality, per pruning set-up, over seeds.
 
-The tuner's own study loop (``Tuner``: TPE, the pruners, the in-run reports) over an
-in-process KISS-ICP (``inprocess.py``: no DDS, so set-ups x seeds fit in one sitting), on one
-simulated VLP-16 urban sequence and its augmented copies (the paper's augmentation), KITTI
-error over 10/20 m. Per seed, the unpruned study of ``--trials`` trials sets the target, its
-best training value + 2 %; each set-up then runs up to ``--trials`` trials (same sampler
+The tuner's own study loop (``Tuner``: TPE, the pruners, the in-run reports) over the
+in-process KISS-ICP (``target.mode: inprocess``: no DDS, so set-ups x seeds fit in one sitting),
+on one simulated VLP-16 urban sequence and its augmented copies (the paper's augmentation),
+KITTI error over 10/20 m. Per seed, the unpruned study of ``--trials`` trials sets the target,
+its best training value + 2 %; each set-up then runs up to ``--trials`` trials (same sampler
 seed) and is timed and counted (scans replayed, every trial's ``scans``) until its first
 complete trial reaches the target.
 
@@ -33,10 +33,11 @@ from pathlib import Path
 
 import numpy as np
 import optuna
-from inprocess import InProcessKiss
 
 from lidartune_ros.config import parse_config
 from lidartune_ros.data.augment import augmented_copies
+from lidartune_ros.pipelines.kiss_icp import PIPELINE
+from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.share import shipped_space
 from lidartune_ros.simulate import simulate
 from lidartune_ros.tuning.dataset import Data
@@ -95,10 +96,11 @@ def run_study(out: Path, data: Data, seed: int, pruner, every: int, n_trials: in
     cfg = parse_config({
         'study': {'name': 'ttq', 'n_trials': n_trials, 'pruner': pruner,
                   'sampler': {'type': 'tpe', 'seed': seed, 'n_startup_trials': 8}},
-        'target': {'node': '/kiss_icp_node'}, 'parameters': space,
+        'target': {'mode': 'inprocess', 'pipeline': 'kiss'}, 'parameters': space,
+        'fixed': {k: v for k, v in FIXED.items() if k not in space},
         'data': {'train': ['simulated']},
         'objective': {'metric': 'kitti', 'lengths': [10, 20], 'report_every': every}})
-    node = InProcessKiss({k: v for k, v in FIXED.items() if k not in space})
+    node = InProcessTarget(PIPELINE)
     out.mkdir(parents=True)
     tuner = Tuner(cfg, Evaluator(cfg, node, node), data, out, f'sqlite:///{out / "s.db"}',
                   'ttq', control=StopAt(target, budget))

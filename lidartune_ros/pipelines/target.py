@@ -26,6 +26,8 @@ class InProcessTarget:
         self.odometry: LidarOdometry | Inertial | None = None
         self.stamps: list[int] = []
         self.poses: list[np.ndarray] = []
+        self.times: list[float] = []  # [s] per scan
+        self._imu_done = 0  # IMU messages of the sequence given to the pipeline
 
     # -- TargetPort ---------------------------------------------------------------------
     def describe(self) -> dict[str, ParamInfo]:
@@ -75,28 +77,34 @@ class InProcessTarget:
     # -- PlayerPort ---------------------------------------------------------------------
     def play(self, seq: Sequence, *, alive: Callable[[], bool] = lambda: True, window: int = 1,
              progress: Progress = lambda done: None) -> ReplayResult:
-        """Every scan registered in order (IMU first, up to the scan's end, for an inertial
-        pipeline); a pipeline error is a NaN pose, as the node answers it."""
+        """Every scan registered in order (:meth:`register`)."""
         self.ensure_live()
-        self.stamps, self.poses, times = [], [], []
-        imu_done = 0
+        self.stamps, self.poses, self.times, self._imu_done = [], [], [], 0
         for index in range(len(seq)):
-            cloud, stamp = seq.clouds[index], int(seq.stamps_ns[index])
-            start = time.perf_counter()
-            point_s, _ = pointcloud.point_times(cloud)
-            try:
-                if self.pipeline.inertial:
-                    imu_done = self._register_inertial(seq, cloud, point_s, stamp, imu_done)
-                else:
-                    self.odometry.register_frame(pointcloud.xyz(cloud), point_s)
-                pose = np.array(self.odometry.last_pose, dtype=np.float64)
-            except RuntimeError:  # the native pipeline's: the trial FAILs as diverged
-                pose = np.full((4, 4), np.nan)
-            times.append(time.perf_counter() - start)
-            self.stamps.append(stamp)
-            self.poses.append(pose)
+            self.register(seq, index)
             progress(index + 1)
-        return ReplayResult(self.received(seq), 0, np.array(times))
+        return ReplayResult(self.received(seq), 0, np.array(self.times))
+
+    def register(self, seq: Sequence, index: int) -> float:
+        """Scan ``index`` of ``seq`` (after the IMU messages up to its end, for an inertial
+        pipeline; the scans before it registered already); its pose and the seconds it took
+        kept, and returned. A pipeline error is a NaN pose, as the node answers it."""
+        cloud, stamp = seq.clouds[index], int(seq.stamps_ns[index])
+        start = time.perf_counter()
+        point_s, _ = pointcloud.point_times(cloud)
+        try:
+            if self.pipeline.inertial:
+                self._imu_done = self._register_inertial(seq, cloud, point_s, stamp,
+                                                         self._imu_done)
+            else:
+                self.odometry.register_frame(pointcloud.xyz(cloud), point_s)
+            pose = np.array(self.odometry.last_pose, dtype=np.float64)
+        except RuntimeError:  # the native pipeline's: the trial FAILs as diverged
+            pose = np.full((4, 4), np.nan)
+        self.times.append(time.perf_counter() - start)
+        self.stamps.append(stamp)
+        self.poses.append(pose)
+        return self.times[-1]
 
     def _register_inertial(self, seq: Sequence, cloud: np.ndarray, point_s: np.ndarray,
                            stamp: int, imu_done: int) -> int:
@@ -121,6 +129,14 @@ class InProcessTarget:
     def received(self, seq: Sequence) -> Trajectory:
         return Trajectory(np.array(self.stamps, dtype=np.int64),
                           np.array(self.poses).reshape(-1, 4, 4))
+
+
+def replay_in_process(pipeline: Pipeline, seq: Sequence,
+                      values: Mapping[str, Any] | None = None) -> ReplayResult:
+    """``seq`` through a fresh ``pipeline`` with ``values`` (the others: its defaults)."""
+    target = InProcessTarget(pipeline)
+    target.start(values)
+    return target.play(seq)
 
 
 def _type_refusal(name: str, value: Any, default: Any) -> str:
