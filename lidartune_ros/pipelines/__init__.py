@@ -29,7 +29,12 @@ def pipeline_for(name: str, beside: Path | None = None) -> Pipeline:
         raise ConfigError(f'{name!r}: cannot import {head}: {err}') from None
     except AttributeError:
         raise ConfigError(f'{name!r}: module {head} has no {tail}') from None
-    pipeline = found if isinstance(found, Pipeline) else found() if callable(found) else None
+    pipeline = found
+    if callable(found) and not isinstance(found, Pipeline):
+        try:
+            pipeline = found()
+        except Exception as err:  # noqa: BLE001 - the user's code: its error, one line
+            raise ConfigError(f'{name!r}: {tail}() failed: {type(err).__name__}: {err}') from None
     if not isinstance(pipeline, Pipeline):
         raise ConfigError(f'{name!r}: {tail} is not a lidartune_ros.pipelines.Pipeline nor a '
                           f'function returning one')

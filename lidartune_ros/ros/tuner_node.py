@@ -82,8 +82,6 @@ class TunerNode(Node):
             raise ConfigError('no config given: lidartune tune FILE, or -p config:=FILE')
         cfg = effective_config(load_config(self.setting('config')), self)
         self.out = Path(self.setting('out')).resolve()
-        LOG.info('this tuner (%s) on ROS_DOMAIN_ID %d', self.get_fully_qualified_name(),
-                 user_domain(os.environ))
         return cfg, ('force' if self.setting('force_resume') else
                      'new' if self.setting('new_study') else 'check')
 
@@ -119,6 +117,8 @@ class TunerNode(Node):
     # -- study.Control ------------------------------------------------------------------
     def started(self, tuner: 'Tuner') -> None:
         """Steer ``tuner``'s study; the pool workers start on it."""
+        LOG.info('this tuner (%s) on ROS_DOMAIN_ID %d', self.get_fully_qualified_name(),
+                 user_domain(os.environ))
         self.study, self.target_name = tuner.study, tuner.evaluator.target.name
         self.params_of = tuner.ros_params
         if not self.setting('pool_worker'):  # a rerun resumes: an earlier ~/stop is over
