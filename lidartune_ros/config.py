@@ -465,6 +465,26 @@ def load_config(path: Path | str) -> TunerConfig:
         raise ConfigError(f'{path}:{where} YAML syntax error: '
                           f'{getattr(err, "problem", None) or err}') from None
     try:
+        _check_size(data)
         return parse_config(data, path.parent.resolve())
     except ConfigError as err:
         raise ConfigError(f'{path}: {err}') from None
+
+
+MAX_VALUES = 100_000  # a config's values once YAML aliases are expanded (configs are small)
+
+
+def _check_size(data: Any) -> None:
+    """Refuse a document whose aliases expand to more than ``MAX_VALUES`` values (a YAML
+    "billion laughs"): the study definition and the report would expand them in memory."""
+    budget, todo = MAX_VALUES, [data]
+    while todo:
+        value = todo.pop()
+        budget -= 1
+        if budget < 0:
+            raise ConfigError(f'more than {MAX_VALUES} values once its YAML aliases are '
+                              f'expanded: write the values out, or use fewer nested aliases')
+        if isinstance(value, dict):
+            todo += [*value.keys(), *value.values()]
+        elif isinstance(value, list):
+            todo += value

@@ -153,3 +153,17 @@ def test_every_strategy_the_schema_offers_has_one_implementation(key):
     factories = {'study.sampler.type': SAMPLERS, 'study.pruner.type': PRUNERS,
                  'target.mode': TARGET_MODES, 'replay.mode': REPLAYS, 'objective.metric': METRICS}
     assert sorted(factories[key]) == sorted(CHOICES[key])
+
+
+def test_yaml_aliases_work_but_may_not_expand_beyond_a_configs_size(tmp_path):
+    path = tmp_path / 'alias.yaml'
+    path.write_text('data: {train: &bags [a.bag, b.bag], test: *bags}\n')
+    assert load_config(path).data.test == ['a.bag', 'b.bag']
+    laughs = ['a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    laughs += [f'{chr(98 + i)}: &{chr(98 + i)} [{", ".join(["*" + chr(97 + i)] * 9)}]'
+               for i in range(8)]
+    path.write_text('data: {train: [x]}\nfixed:\n  ' + '\n  '.join(laughs) + '\n')
+    assert len(path.read_bytes()) < 600  # 9**9 values once expanded
+    with pytest.raises(ConfigError, match=r'alias.yaml: more than 100000 values once its YAML '
+                                          r'aliases are expanded'):
+        load_config(path)

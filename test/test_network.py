@@ -45,13 +45,17 @@ def test_loopback_without_a_command_and_unknown_modes_are_config_errors():
         network_mode('lan', True)
 
 
-@pytest.mark.parametrize(('text', 'domain'), [('', 0), (' 7 ', 7), ('101', 101)])
-def test_user_domain(text, domain):
+@pytest.mark.parametrize(('text', 'domain', 'warned'), [
+    ('', 0, False), (' 7 ', 7, False), ('101', 101, False), ('150', 150, True),
+    ('215', 215, False), ('232', 232, False)])
+def test_user_domain_takes_what_fast_dds_takes_and_warns_off_the_advised(text, domain, warned,
+                                                                        caplog):
     assert user_domain({'ROS_DOMAIN_ID': text}) == domain
+    assert ('the ROS 2 docs advise 0..101 or 215..232' in caplog.text) == warned
     assert user_domain({}) == 0
 
 
-@pytest.mark.parametrize('text', ['abc', '-1', '300'])
+@pytest.mark.parametrize('text', ['abc', '-1', '233', '300'])
 def test_a_malformed_user_domain_says_so(text):
     with pytest.raises(ConfigError, match='ROS_DOMAIN_ID'):
         user_domain({'ROS_DOMAIN_ID': text})

@@ -143,3 +143,24 @@ def test_every_image_renders_in_headless_chromium(study_out, tmp_path):
                            f'--screenshot={out / "report.png"}', page.as_uri()],
                           capture_output=True, text=True, timeout=120)
     assert (out / 'report.png').stat().st_size > 10_000, shot.stderr[-2000:]
+
+
+def test_names_reach_the_tables_as_text(study_out):
+    """A ``|`` or HTML in a sequence name or a failure stays text in one cell."""
+    from lidartune_ros.report.outputs import write_summary
+    out, study = study_out
+    name, reason = 'a|b<script>x</script>', 'died | <b>badly</b>'
+    rows = [(name, 'train', 1.0, 0.5), ('plain', 'test', 2.0, 1.0)]
+    study.set_user_attr('summary', write_summary_json(out, 'r', 'kitti', '%', rows,
+                                                      {name: reason}))
+    text = write_summary(out, study, optuna.load_study(
+        study_name='r', storage=f'sqlite:///{out / "study.db"}').best_trial, 'kitti', '%', rows,
+        {name: reason})
+    table = [line for line in text.splitlines() if line.startswith('| ')]
+    assert all(len(re.split(r'(?<!\\)\|', line)) == 7 for line in table), table  # 5 cells
+    assert '<script>' not in text and '<b>' not in text
+    assert 'a\\|b&lt;script&gt;x&lt;/script&gt;' in text
+    page = write_report(out, study).read_text()
+    cells = re.findall(r'<td>([^<]*)</td>', page.split('class="results"')[1].split('</table>')[0])
+    assert 'a|b&lt;script&gt;x&lt;/script&gt;' in cells and len(cells) == 4 * 5  # 2 rows, 2 means
+    assert '<script>x' not in page and 'died | &lt;b&gt;badly&lt;/b&gt;' in page

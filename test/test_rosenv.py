@@ -56,4 +56,4 @@ def test_a_bad_domain_for_the_shell_is_one_line_and_exit_2(domain, capsys):
     from lidartune_ros.ros.environment import main
     assert main([domain]) == 2
     assert capsys.readouterr().err.strip().splitlines() == [
-        f"rosenv: error: DOMAIN_ID must be a whole number in 0..101, got '{domain}'"]
+        f"rosenv: error: DOMAIN_ID must be a whole number in 0..232, got '{domain}'"]

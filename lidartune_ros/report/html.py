@@ -30,7 +30,7 @@ from lidartune_ros.metrics.kitti import kitti_segments  # noqa: E402
 from lidartune_ros.report.outputs import (  # noqa: E402
     INTERRUPTED,
     best_trial,
-    summary_table,
+    summary_cells,
 )
 from lidartune_ros.study_attrs import DEFINITION, SUMMARY  # noqa: E402
 
@@ -303,7 +303,7 @@ def write_report(out: Path, study: optuna.Study) -> Path:
     parts += ['<h2>Parameters: baseline and best</h2>', _parameter_table(study)]
     if rows:
         parts += ['<h2>Baseline vs tuned (Table I/II layout)</h2>',
-                  _markdown_table_to_html(summary_table([tuple(r) for r in rows], unit))]
+                  _results_table(summary_cells([tuple(r) for r in rows], unit))]
     if summary and summary.get('failures'):
         parts.append('<h2>Failed runs of the final evaluation</h2><ul>' + ''.join(
             f'<li>{html.escape(run)}: {html.escape(reason)}</li>'
@@ -330,11 +330,8 @@ def write_report(out: Path, study: optuna.Study) -> Path:
     return path
 
 
-def _markdown_table_to_html(table: str) -> str:
-    rows = [r.strip('|').split('|') for r in table.strip().splitlines() if '---' not in r]
-    head, body = rows[0], rows[1:]
-    return ('<table class="results"><tr>' + ''.join(f'<th>{html.escape(c.strip())}</th>'
-                                                    for c in head)
-            + '</tr>' + ''.join('<tr>' + ''.join(
-                f'<td>{html.escape(c.strip().strip("*"))}</td>' for c in r) + '</tr>'
-                for r in body) + '</table>')
+def _results_table(cells: tuple[list[str], list[list[str]], list[list[str]]]) -> str:
+    head, body, means = cells
+    return ('<table class="results"><tr>' + ''.join(f'<th>{html.escape(c)}</th>' for c in head)
+            + '</tr>' + ''.join('<tr>' + ''.join(f'<td>{html.escape(c)}</td>' for c in row)
+                                + '</tr>' for row in [*body, *means]) + '</table>')

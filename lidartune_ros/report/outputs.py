@@ -2,6 +2,7 @@
 study itself records for ``lidartune report`` and optuna-dashboard."""
 
 import csv
+import html
 import json
 import warnings
 from collections.abc import Mapping, Sequence
@@ -120,19 +121,33 @@ def _mean(values: list[float | None]) -> float | None:
     return None if None in values else sum(values) / len(values)
 
 
-def summary_table(rows: Sequence[Row], unit: str) -> str:
-    """Markdown table in the layout of the paper's Table I/II; FAIL where a run failed."""
-    lines = [f'| sequence | split | baseline [{unit}] | tuned [{unit}] | change |',
-             '|---|---|---:|---:|---:|']
-    for name, split, base, best in rows:
-        lines.append(f'| {name} | {split} | {_number(base)} | {_number(best)} | '
-                     f'{_change(base, best)} |')
+def summary_cells(rows: Sequence[Row], unit: str
+                  ) -> tuple[list[str], list[list[str]], list[list[str]]]:
+    """The results table (the paper's Table I/II layout) as text: its head, a row per
+    sequence, and the mean of each split; FAIL where a run failed."""
+    head = ['sequence', 'split', f'baseline [{unit}]', f'tuned [{unit}]', 'change']
+    body = [[name, split, _number(base), _number(best), _change(base, best)]
+            for name, split, base, best in rows]
+    means = []
     for split in ('train', 'test'):
         sel = [(b, t) for _, s, b, t in rows if s == split]
         if sel:
             base, best = _mean([b for b, _ in sel]), _mean([t for _, t in sel])
-            lines.append(f'| **mean** | {split} | {_number(base)} | {_number(best)} | '
-                         f'{_change(base, best)} |')
+            means.append(['mean', split, _number(base), _number(best), _change(base, best)])
+    return head, body, means
+
+
+def markdown(text: str) -> str:
+    """``text`` as literal Markdown inline text: no HTML, no column break, one line."""
+    return html.escape(' '.join(str(text).split()), quote=False).replace('|', '\\|')
+
+
+def summary_table(rows: Sequence[Row], unit: str) -> str:
+    """The results table in Markdown, names escaped, the means in bold."""
+    head, body, means = summary_cells(rows, unit)
+    lines = ['| ' + ' | '.join(head) + ' |', '|---|---|---:|---:|---:|']
+    lines += ['| ' + ' | '.join(map(markdown, cells)) + ' |' for cells in body]
+    lines += ['| **mean** | ' + ' | '.join(cells[1:]) + ' |' for cells in means]
     return '\n'.join(lines) + '\n'
 
 
@@ -158,8 +173,9 @@ def write_summary(out: Path, study: optuna.Study, best: optuna.trial.FrozenTrial
     counts = {s.name: 0 for s in optuna.trial.TrialState}
     for t in study.get_trials(deepcopy=False):
         counts[t.state.name] += 1
-    failed = ''.join(f'- {run}: {reason}\n' for run, reason in failures.items())
-    text = (f'# lidartune study `{study.study_name}`\n\n'
+    failed = ''.join(f'- {markdown(run)}: {markdown(reason)}\n'
+                     for run, reason in failures.items())
+    text = (f'# lidartune study {markdown(study.study_name)}\n\n'
             f'Objective: {metric} [{unit}], lower is better. Trials: '
             + ', '.join(f'{n} {k.lower()}' for k, n in counts.items() if n) + '.\n\n'
             f'Best: trial {best.number}, value {best.values[0]:.4f}.\n\n'

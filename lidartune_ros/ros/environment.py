@@ -16,8 +16,11 @@ from lidartune_ros.share import config_file
 PROFILE_NAME = 'fastdds_loopback.xml'
 SHM_PROFILE_NAME = 'fastdds_shm.xml'
 PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
-# Domain ids whose ports are valid on Linux (0..101, see ROS 2 docs on domain ids).
+# The domain ids the ROS 2 docs advise on Linux (0..101; the ephemeral ports start above),
+# the ones we choose; Fast DDS takes up to 232 (its ports stay below 65536), 215..232 advised too.
 MAX_DOMAIN_ID = 101
+HIGHEST_DOMAIN_ID = 232
+ADVISED_HIGH = range(215, HIGHEST_DOMAIN_ID + 1)
 
 
 def ros_environment(domain_id: int | None = None,
@@ -30,8 +33,9 @@ def ros_environment(domain_id: int | None = None,
         env[var] = str(config_file(PROFILE_NAME))
     env.pop('ROS_STATIC_PEERS', None)
     if domain_id is not None:
-        if not 0 <= domain_id <= MAX_DOMAIN_ID:
-            raise ValueError(f'ROS_DOMAIN_ID must be in 0..{MAX_DOMAIN_ID}, but got {domain_id=}.')
+        if not 0 <= domain_id <= HIGHEST_DOMAIN_ID:
+            raise ValueError(f'ROS_DOMAIN_ID must be in 0..{HIGHEST_DOMAIN_ID}, but got '
+                             f'{domain_id=}.')
         env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('ROS_DOMAIN_ID', '0')
     return env
@@ -68,8 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         env = ros_environment(int(args[0]) if args else None, base={})
     except ValueError:
-        print(f'rosenv: error: DOMAIN_ID must be a whole number in 0..{MAX_DOMAIN_ID}, got '
-              f'{args[0]!r}', file=sys.stderr)
+        print(f'rosenv: error: DOMAIN_ID must be a whole number in 0..{HIGHEST_DOMAIN_ID}, '
+              f'got {args[0]!r}', file=sys.stderr)
         return 2
     print('\n'.join(f'export {key}={shlex.quote(value)}' for key, value in env.items()))
     print('unset ROS_STATIC_PEERS')

@@ -7,6 +7,7 @@ the tuner's own interface (``/lidartune_tuner``) stays in the environment it was
 """
 
 import fcntl
+import logging
 import os
 import tempfile
 from collections.abc import Iterable, Mapping
@@ -15,9 +16,16 @@ from pathlib import Path
 
 from lidartune_ros.config import NETWORK_MODES as MODES
 from lidartune_ros.errors import ConfigError
-from lidartune_ros.ros.environment import MAX_DOMAIN_ID, ros_environment
+from lidartune_ros.ros.environment import (
+    ADVISED_HIGH,
+    HIGHEST_DOMAIN_ID,
+    MAX_DOMAIN_ID,
+    ros_environment,
+)
 
 # Fast DDS: domain d opens its UDP ports in 7400 + 250 d + [0, 250) (RTPS port mapping).
+LOG = logging.getLogger('lidartune')
+_WARNED: set[int] = set()  # domains warned of, once a process
 PORT_BASE, DOMAIN_GAIN = 7400, 250
 
 
@@ -38,10 +46,16 @@ def network_mode(setting: str, starts_node: bool) -> str:
 def user_domain(env: Mapping[str, str]) -> int:
     """``ROS_DOMAIN_ID`` of ``env`` (ROS's default 0 when unset or empty)."""
     text = env.get('ROS_DOMAIN_ID', '').strip() or '0'
-    if not text.isdigit() or int(text) > MAX_DOMAIN_ID:
+    if not text.isdigit() or int(text) > HIGHEST_DOMAIN_ID:
         raise ConfigError(f'ROS_DOMAIN_ID={text!r}: must be a whole number in '
-                          f'0..{MAX_DOMAIN_ID}; export another one')
-    return int(text)
+                          f'0..{HIGHEST_DOMAIN_ID} (Fast DDS\'s ports); export another one')
+    domain = int(text)
+    if domain > MAX_DOMAIN_ID and domain not in ADVISED_HIGH and domain not in _WARNED:
+        _WARNED.add(domain)
+        LOG.warning('ROS_DOMAIN_ID=%d: the ROS 2 docs advise 0..%d or %d..%d on Linux (its '
+                    'DDS ports may collide with ephemeral ports)', domain, MAX_DOMAIN_ID,
+                    ADVISED_HIGH.start, ADVISED_HIGH.stop - 1)
+    return domain
 
 
 def domains_in_use(proc_net: Iterable[Path] = (Path('/proc/net/udp'),
