@@ -6,19 +6,19 @@
 """
 
 import logging
-import tempfile
 from contextlib import ExitStack, nullcontext
 from pathlib import Path
 
 from lidartune_ros.config import TunerConfig, load_config
 from lidartune_ros.errors import ConfigError, StudyError
+from lidartune_ros.outdir import output_dir
 from lidartune_ros.pipelines import pipeline_for
 from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.ports import PlayerPort, TargetPort
+from lidartune_ros.storage_url import mask_url
 from lidartune_ros.tuning.dataset import load_data
 from lidartune_ros.tuning.evaluator import Evaluator
 from lidartune_ros.tuning.result import StudyResult
-from lidartune_ros.tuning.storage_url import mask_url
 from lidartune_ros.tuning.study import Control, Tuner
 
 LOG = logging.getLogger('lidartune')
@@ -40,7 +40,7 @@ def tune(run: TunerConfig, target: TargetPort | None = None, player: PlayerPort 
     if resume not in RESUME:
         raise ConfigError(f'resume: must be one of {", ".join(RESUME)}, got {resume!r}')
     out = Path(out).resolve()
-    check_out(out)
+    output_dir(out)
     storage = run.study.storage or f'sqlite:///{out / "study.db"}'
     ports = _ports(run, out) if target is None or player is None else nullcontext((target, player))
     data = load_data(run, out / 'cache')
@@ -91,15 +91,6 @@ def _ports(run: TunerConfig, out: Path):
         return nullcontext((target, target))
     from lidartune_ros.ros.session import ros_ports  # noqa: PLC0415 - ROS only for a node
     return ros_ports(run, out)
-
-
-def check_out(out: Path) -> None:
-    """``out`` exists and takes files, or one ConfigError."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=out).close()
-    except OSError as err:
-        raise ConfigError(f'--out {out}: not writable: {err.strerror}') from None
 
 
 __all__ = ['StudyResult', 'load_config', 'tune']

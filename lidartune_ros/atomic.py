@@ -33,3 +33,4 @@ def write_atomic(path: Path | str, text: str) -> None:
     """Write ``text`` to ``path`` atomically."""
     with atomic_open(path) as out:
         out.write(text)
+

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from lidartune_ros.ros.environment import ros_environment
-from lidartune_ros.tuning.storage_url import driver_url, mask_url
+from lidartune_ros.storage_url import driver_url, mask_url
 
 from conftest import NODE_COMMAND, sigkill_leaves_nothing, wait_for
 
@@ -170,7 +170,7 @@ def test_stop_and_pause_reach_every_worker(tmp_path, small_bag, ros_node):
     assert (out / 'best_params.yaml').is_file()
 
 
-def test_a_heartbeat_survives_a_database_error(monkeypatch):
+def test_a_heartbeat_survives_a_database_error(monkeypatch, caplog):
     import threading
 
     from lidartune_ros.tuning import workers
@@ -183,10 +183,11 @@ def test_a_heartbeat_survives_a_database_error(monkeypatch):
         def record_heartbeat(self, trial_id: int) -> None:
             if beats and not failed_once.is_set():
                 failed_once.set()
-                raise RuntimeError('server closed the connection unexpectedly')
+                raise RuntimeError('server closed the connection unexpectedly (password s3cret)')
             beats.append(trial_id)
 
     trial = type('T', (), {'_trial_id': 7, 'number': 3})()
-    with workers.heartbeat(Flaky(), trial):
+    with workers.heartbeat(Flaky(), trial, 'postgresql://u:s3cret@h/db'):
         assert wait_for(lambda: len(beats) >= 4, 5, 0.01)  # beating on after the error
     assert failed_once.is_set() and set(beats) == {7}
+    assert 'not recorded: server closed' in caplog.text and 's3cret' not in caplog.text

@@ -15,7 +15,7 @@ import yaml
 from lidartune_ros.atomic import atomic_open, write_atomic
 from lidartune_ros.data.trajectory import Trajectory, write_tum
 from lidartune_ros.errors import LidartuneError, one_line
-from lidartune_ros.tuning.storage_url import STORAGE_ENV, mask_url
+from lidartune_ros.storage_url import STORAGE_ENV, make_storage, mask_url, scrub
 
 STUDY_REF = 'study.json'  # OUT/study.json: which study, in which storage (masked)
 
@@ -68,10 +68,10 @@ def load_recorded_study(out: Path, study: str | None = None,
         raise LidartuneError(f'the study is in {url}: give its password with --storage URL '
                              f'or ${STORAGE_ENV}')
     try:
-        return optuna.load_study(study_name=name, storage=url)
+        return optuna.load_study(study_name=name, storage=make_storage(url))
     except Exception as err:  # noqa: BLE001 - unknown study name or unreachable storage
         raise LidartuneError(f'cannot load study {name!r} from {mask_url(url)}: '
-                             f'{one_line(err)}') from None
+                             f'{scrub(one_line(err), url)}') from None
 
 
 def write_study_ref(out: Path, study_name: str, masked_storage: str) -> None:

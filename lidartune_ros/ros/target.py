@@ -23,6 +23,7 @@ from lidartune_ros.config import TargetConfig
 from lidartune_ros.errors import NodeError
 from lidartune_ros.guard import die_with_parent
 from lidartune_ros.ports import ParamInfo, as_declared
+from lidartune_ros.storage_url import STORAGE_ENV
 
 # How long a new participant may take to discover a node already on its domain: measured
 # 0.01-1 s on an idle 2-core machine, up to 3 s with both cores busy.
@@ -63,7 +64,8 @@ def params_file(node_name: str, values: Mapping[str, Any], directory: Path) -> P
 
 class NodeProcess:
     """A node started from an argument list (never a shell) behind :mod:`guard`: it and
-    whatever it starts die with the tuner, whichever way the tuner ends."""
+    whatever it starts die with the tuner, whichever way the tuner ends. It is somebody
+    else's code: its environment holds no secret of ours (the storage URL)."""
 
     def __init__(self, command: Sequence[str], env: Mapping[str, str],
                  log_path: Path | None = None) -> None:
@@ -74,7 +76,8 @@ class NodeProcess:
         self._log = open(log_path, 'ab') if log_path else subprocess.DEVNULL
         self._log_start = self._log.tell() if log_path else 0  # this run's part of the log
         self.proc = subprocess.Popen([sys.executable, '-m', 'lidartune_ros.guard', *resolved],
-                                     env=dict(env), stdin=subprocess.DEVNULL,
+                                     env={k: v for k, v in env.items() if k != STORAGE_ENV},
+                                     stdin=subprocess.DEVNULL,
                                      stdout=self._log, stderr=subprocess.STDOUT,
                                      start_new_session=True, preexec_fn=die_with_parent)
 

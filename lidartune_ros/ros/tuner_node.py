@@ -27,7 +27,7 @@ from lidartune_ros.config import TunerConfig, load_config
 from lidartune_ros.errors import ConfigError
 from lidartune_ros.ros.environment import with_shm_profile
 from lidartune_ros.ros.network import network_mode, user_domain
-from lidartune_ros.tuning.storage_url import STORAGE_ENV, mask_url
+from lidartune_ros.storage_url import STORAGE_ENV, mask_url
 from lidartune_ros.tuning.workers import FILE_SCHEMES, spawn_workers, worker_seed
 
 if TYPE_CHECKING:  # annotations only

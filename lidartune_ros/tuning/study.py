@@ -28,6 +28,7 @@ from lidartune_ros.ports import as_declared
 from lidartune_ros.progress import scan_bar
 from lidartune_ros.report import outputs as report
 from lidartune_ros.report.write import Outcome, chosen_trial, write_outputs
+from lidartune_ros.storage_url import mask_url
 from lidartune_ros.tuning.definition import study_definition
 from lidartune_ros.tuning.evaluator import Evaluator, SequenceScore, aggregate
 from lidartune_ros.tuning.result import StudyResult
@@ -42,7 +43,6 @@ from lidartune_ros.tuning.space import (
 )
 from lidartune_ros.tuning.stop_rules import why_stop
 from lidartune_ros.tuning.storage import open_study
-from lidartune_ros.tuning.storage_url import mask_url
 from lidartune_ros.tuning.warm_start import warm_start
 from lidartune_ros.tuning.workers import (
     TrialGate,
@@ -282,7 +282,7 @@ class Tuner:
 
     def _run_trial(self, trial: optuna.Trial) -> None:
         """One trial, told to the study as COMPLETE, PRUNED or FAIL (never a penalty)."""
-        with heartbeat(self.study._storage, trial):  # noqa: SLF001 - the study's storage
+        with heartbeat(self.study._storage, trial, self.storage):  # noqa: SLF001 - its storage
             try:
                 frozen = self._tell(trial, self.objective(trial))
             except optuna.TrialPruned:

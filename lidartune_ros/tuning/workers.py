@@ -23,15 +23,14 @@ import optuna
 from optuna.storages import BaseStorage
 
 from lidartune_ros.guard import die_with_parent
+from lidartune_ros.storage_url import HEARTBEAT_S, driver_url, scrub
 from lidartune_ros.tuning.stop_rules import INTERRUPTED
-from lidartune_ros.tuning.storage_url import driver_url, mask_url
 
 LOG = logging.getLogger('lidartune')
 
 WAITING, RUNNING = optuna.trial.TrialState.WAITING, optuna.trial.TrialState.RUNNING
 FAIL = optuna.trial.TrialState.FAIL
 COUNTED = (WAITING, RUNNING, optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
-HEARTBEAT_S = 5  # a running trial's heartbeat period [s]
 FILE_SCHEMES = ('sqlite:///', 'journal:///')  # storages in one file on one host
 
 
@@ -73,8 +72,9 @@ class TrialGate:
 
 
 @contextmanager
-def heartbeat(storage: BaseStorage, trial: optuna.Trial) -> Iterator[None]:
-    """Record the trial's heartbeat while it runs (what ``Study.optimize`` does for us)."""
+def heartbeat(storage: BaseStorage, trial: optuna.Trial, url: str) -> Iterator[None]:
+    """Record the trial's heartbeat while it runs (what ``Study.optimize`` does for us);
+    ``url``: the storage's, kept out of the warnings."""
     interval = getattr(storage, 'get_heartbeat_interval', lambda: None)()
     if not interval:
         yield
@@ -88,7 +88,7 @@ def heartbeat(storage: BaseStorage, trial: optuna.Trial) -> Iterator[None]:
                 storage.record_heartbeat(trial_id)
             except Exception as err:  # noqa: BLE001 - a database hiccup: beat again next time
                 LOG.warning('heartbeat of trial %d not recorded: %s', trial.number,
-                            mask_url(str(err).splitlines()[0] if str(err) else repr(err)))
+                            scrub(str(err).splitlines()[0] if str(err) else repr(err), url))
 
     storage.record_heartbeat(trial_id)
     thread = threading.Thread(target=beat, daemon=True)

@@ -1,0 +1,88 @@
+"""Storage URLs: where the URL comes from, its secrets masked, the driver it gets."""
+
+import urllib.parse
+import warnings
+
+import optuna
+
+STORAGE_ENV = 'LIDARTUNE_STORAGE'  # the storage URL, kept off command lines and out of nodes
+SECRET_WORDS = ('password', 'passwd', 'pwd', 'secret', 'token')  # in a query parameter's name
+MASK = '***'
+HEARTBEAT_S = 5  # a running trial's heartbeat period [s]
+GRACE_S = 20  # a trial without a heartbeat this long [s] is failed and retried
+
+
+def make_storage(url: str) -> optuna.storages.BaseStorage:
+    """RDB storage (SQLite, PostgreSQL, MySQL) with heartbeats: a dead worker's trial is
+    failed after ``GRACE_S`` and retried; ``journal:///path`` for Optuna's journal file."""
+    if url.startswith('journal:///'):
+        from optuna.storages.journal import JournalFileBackend
+        return optuna.storages.JournalStorage(JournalFileBackend(url[len('journal:///'):]))
+    kwargs = {'connect_args': {'timeout': 60}} if url.startswith('sqlite') else {}
+    url = driver_url(url)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
+        return optuna.storages.RDBStorage(
+            url, engine_kwargs=kwargs, heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S,
+            heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(
+                max_retry=3))
+
+
+
+
+def mask_url(url: str) -> str:
+    """``url`` with its password and every query parameter that names a secret
+    (``sslpassword=``, ``token=``, ...) as ``***``, from the URL as SQLAlchemy parses it; a
+    URL it cannot parse keeps only its scheme."""
+    if url.startswith('journal:///') or '://' not in url and ':' not in url:
+        return url
+    parsed = _parsed(url)
+    if parsed is None:
+        return f'{url.split(":", 1)[0]}:{MASK}'
+    hidden = 'LIDARTUNEMASKED'  # rendered as it is, then shown as ***
+    query = {key: hidden if _secret(key) else value for key, value in parsed.query.items()}
+    return parsed.set(query=query).render_as_string(hide_password=True).replace(hidden, MASK)
+
+
+def scrub(text: str, url: str) -> str:
+    """``text`` (an error message, a log line) without any secret of ``url``: the URL
+    masked, each secret as ``***``, as given and percent-encoded."""
+    text = text.replace(url, mask_url(url))
+    parsed = _parsed(url)
+    if parsed is None:  # not a URL: what stands between its last ':' and '@' may be one
+        userinfo = url.split(':', 1)[-1].rpartition('@')[0]
+        secrets = [userinfo.rpartition(':')[2]] if userinfo else []
+    else:
+        secrets = [str(parsed.password)] if parsed.password else []
+        secrets += [str(v) for key, values in parsed.query.items() if _secret(key)
+                    for v in ([values] if isinstance(values, str) else values)]
+    for secret in secrets:
+        for form in {secret, urllib.parse.quote(secret, safe=''), urllib.parse.quote(secret)}:
+            if form:
+                text = text.replace(form, MASK)
+    return text
+
+
+def _secret(name: str) -> bool:
+    return any(word in name.lower() for word in SECRET_WORDS)
+
+
+def _parsed(url: str):
+    from sqlalchemy.engine import make_url  # noqa: PLC0415 - 0.3 s, only where a URL is
+    try:
+        return make_url(url)
+    except Exception:  # noqa: BLE001 - sqlalchemy's ArgumentError and the like
+        return None
+
+
+def driver_url(url: str) -> str:
+    """``postgresql://`` on the installed driver: SQLAlchemy 2.1 takes psycopg 3 for it, the
+    lock file installs psycopg2, so the documented form is mapped to ``postgresql+psycopg2``
+    unless psycopg 3 is there. Explicit drivers (``postgresql+...://``) stay as given."""
+    if not url.startswith('postgresql://'):
+        return url
+    try:
+        import psycopg  # noqa: F401 - SQLAlchemy's default driver for postgresql://
+    except ImportError:
+        return 'postgresql+psycopg2://' + url[len('postgresql://'):]
+    return url

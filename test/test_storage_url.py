@@ -1,0 +1,86 @@
+"""A storage URL's secrets stay out of what we show and of the node we start; every command
+opens a storage the way ``tune`` does (``postgresql://``, ``journal:///``)."""
+
+import os
+import uuid
+from pathlib import Path
+
+import optuna
+import pytest
+
+from lidartune_ros.ros.environment import ros_environment
+from lidartune_ros.ros.target import NodeProcess
+from lidartune_ros.storage_url import STORAGE_ENV, driver_url, mask_url, scrub
+
+from conftest import cli, descendants, wait_for
+
+POSTGRES = 'postgresql://postgres@127.0.0.1:5432/test'  # the README's form
+
+
+@pytest.mark.parametrize('url, shown, secret', [
+    ('postgresql+psycopg2://postgres:abc?def@127.0.0.1:5432/test',
+     'postgresql+psycopg2://postgres:***@127.0.0.1:5432/test', 'abc?def'),
+    ('postgresql://u:a#b@h/db', 'postgresql://u:***@h/db', 'a#b'),
+    ('postgresql://u:a b@h/db', 'postgresql://u:***@h/db', 'a b'),
+    ('postgresql://u:p%40ss@h/db', 'postgresql://u:***@h/db', 'p@ss'),
+    ('postgresql://u@h/db?sslpassword=zz&port=5', 'postgresql://u@h/db?port=5&sslpassword=***',
+     'zz'),
+    ('postgresql:/tuner:s3cret@127.0.0.1:9/nope', 'postgresql:***', 's3cret'),  # no URL
+    ('sqlite:////tmp/x.db', 'sqlite:////tmp/x.db', ''),
+    ('journal:////tmp/j.journal', 'journal:////tmp/j.journal', ''),
+])
+def test_masked_from_the_parsed_url(url, shown, secret):
+    assert mask_url(url) == shown
+    said = scrub(f'cannot connect to {url} (the password was {secret!r})', url)
+    assert (not secret or secret not in said) and shown in said
+
+
+def test_report_with_a_password_of_special_characters_shows_it_masked(tmp_path):
+    url = 'postgresql+psycopg2://postgres:abc?def@127.0.0.1:9/test'
+    run = cli('report', str(tmp_path), '--storage', url, '--study', 'nosuch', timeout=120)
+    assert run.returncode == 2 and 'abc?def' not in run.stdout + run.stderr, run.stderr
+    assert run.stderr.count('\n') == 1 and 'postgres:***@' in run.stderr
+
+
+def _postgres_or_skip() -> str:
+    import sqlalchemy
+    try:
+        with sqlalchemy.create_engine(driver_url(POSTGRES)).connect():
+            return POSTGRES
+    except Exception as err:  # noqa: BLE001
+        pytest.skip(f'no PostgreSQL on 127.0.0.1:5432 ({type(err).__name__}); .ci/run starts it')
+
+
+@pytest.mark.parametrize('kind', ['postgresql', 'journal'])
+def test_report_opens_the_storage_forms_tune_takes(tmp_path, kind, monkeypatch):
+    url = _postgres_or_skip() if kind == 'postgresql' else \
+        f'journal:///{tmp_path / "study.journal"}'
+    name = f'report_{uuid.uuid4().hex[:8]}'
+    from lidartune_ros.storage_url import make_storage
+    study = optuna.create_study(storage=make_storage(url), study_name=name)
+    study.optimize(lambda trial: trial.suggest_float('x', 0, 1), n_trials=2)
+    run = cli('report', str(tmp_path), '--storage', url, '--study', name, timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    monkeypatch.setenv(STORAGE_ENV, url)  # the same URL from the environment
+    run = cli('report', str(tmp_path / 'again'), '--study', name, timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert (tmp_path / 'again' / 'trials.csv').is_file()
+
+
+def _environ(pid: int) -> dict[str, str]:
+    items = Path(f'/proc/{pid}/environ').read_bytes().split(b'\0')
+    return dict(item.decode().split('=', 1) for item in items if b'=' in item)
+
+
+def test_the_node_and_its_guard_get_no_storage_url(tmp_path):
+    env = {**ros_environment(), STORAGE_ENV: 'postgresql://u:s3cret@h/db'}
+    process = NodeProcess(['sleep', '30'], env, tmp_path / 'node.log')
+    try:
+        assert wait_for(lambda: descendants(process.proc.pid), 10)
+        for pid in [process.proc.pid, *descendants(process.proc.pid)]:
+            seen = _environ(pid)
+            assert STORAGE_ENV not in seen and 's3cret' not in ' '.join(seen.values()), pid
+            assert seen['ROS_DOMAIN_ID'] == env['ROS_DOMAIN_ID']
+    finally:
+        process.stop()
+    assert os.environ.get(STORAGE_ENV) is None
