@@ -11,7 +11,7 @@ from pathlib import Path
 
 from lidartune_ros.config import TunerConfig, load_config
 from lidartune_ros.errors import ConfigError, StudyError
-from lidartune_ros.outdir import output_dir
+from lidartune_ros.outdir import locked, output_dir
 from lidartune_ros.pipelines import pipeline_for
 from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.ports import PlayerPort, TargetPort
@@ -42,12 +42,15 @@ def tune(run: TunerConfig, target: TargetPort | None = None, player: PlayerPort 
     out = Path(out).resolve()
     output_dir(out)
     storage = run.study.storage or f'sqlite:///{out / "study.db"}'
-    ports = _ports(run, out) if target is None or player is None else nullcontext((target, player))
-    data = load_data(run, out / 'cache')
-    LOG.info('study %s on %s: %d training runs (%d with augmentation), %d test sequences',
-             run.study.name, mask_url(storage), len(data.train),
-             len(data.train) - len(data.train_raw), len(data.test))
     with ExitStack() as stack:
+        if not pool_worker:  # a pool's workers share the --out of the tune that started them
+            stack.enter_context(locked(out))
+        ports = _ports(run, out) if target is None or player is None else \
+            nullcontext((target, player))
+        data = load_data(run, out / 'cache')
+        LOG.info('study %s on %s: %d training runs (%d with augmentation), %d test sequences',
+                 run.study.name, mask_url(storage), len(data.train),
+                 len(data.train) - len(data.train_raw), len(data.test))
         target, player = stack.enter_context(ports)
         evaluator = Evaluator(run, target, player)
         evaluator.begin()

@@ -35,10 +35,14 @@ def _loopback_only():
     yield
 
 
+def lidartune(*args: str) -> list[str]:
+    """The command line ``lidartune ARGS``."""
+    return [shutil.which('lidartune') or str(Path(sys.executable).parent / 'lidartune'), *args]
+
+
 def cli(*args: str, timeout: float = 300, **kwargs) -> subprocess.CompletedProcess:
     """Run ``lidartune ARGS`` as a user would."""
-    exe = shutil.which('lidartune') or str(Path(sys.executable).parent / 'lidartune')
-    return subprocess.run([exe, *args], capture_output=True, text=True, timeout=timeout,
+    return subprocess.run(lidartune(*args), capture_output=True, text=True, timeout=timeout,
                           env=os.environ.copy(), **kwargs)
 
 
