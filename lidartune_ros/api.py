@@ -6,7 +6,10 @@
 """
 
 import logging
-from contextlib import ExitStack, nullcontext
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager, nullcontext
 from pathlib import Path
 
 from lidartune_ros.config import TunerConfig, load_config
@@ -60,27 +63,66 @@ def tune(run: TunerConfig, target: TargetPort | None = None, player: PlayerPort 
 
 
 def _run(tuner: Tuner, pool_worker: bool) -> StudyResult:
-    """The trials, then the outputs: evaluated when the study is complete."""
-    tuner.control.started(tuner)
-    finished = False
+    """The trials, then the outputs: evaluated when the study is complete. Ctrl-C or
+    SIGTERM in any phase: the outputs of the trials so far, from their own scores."""
+    finished = interrupted = False
     try:
-        tuner.run(tuner.cfg.study.n_trials, tuner.cfg.study.timeout_min)
-        finished = True
+        with sigterm_as_interrupt():
+            tuner.control.started(tuner)
+            try:
+                tuner.run(tuner.cfg.study.n_trials, tuner.cfg.study.timeout_min)
+                finished = True
+            finally:
+                tuner.control.stopped(finished)
+            if pool_worker:
+                return StudyResult(tuner.study_name, tuner.out, complete=tuner.complete())
+            if tuner.complete():
+                return tuner.finish()
     except KeyboardInterrupt:
-        LOG.warning('interrupted: the running trial is marked FAIL; writing the outputs '
-                    '(Ctrl-C again to skip them)')
-    finally:
-        tuner.control.stopped(finished)
-    if pool_worker:
-        return StudyResult(tuner.study_name, tuner.out, complete=tuner.complete(),
-                           interrupted=not finished)
-    if not finished:  # the outputs for the trials so far, without replaying anything
+        interrupted = True
+        LOG.warning('interrupted%s: the outputs from the trials so far (Ctrl-C again to skip '
+                    'them)', ' in the final evaluation' if finished else
+                    ': the running trial is marked FAIL')
+        if pool_worker:
+            return StudyResult(tuner.study_name, tuner.out, interrupted=True)
+    with sigterm_deferred() as terminated:  # timed out or interrupted: no replay
         try:
             result = tuner.finish(evaluate=False)
         except StudyError:  # no trial completed: trials.csv is written, nothing else to say
-            return StudyResult(tuner.study_name, tuner.out, interrupted=True)
-        return StudyResult(**{**vars(result), 'interrupted': True})
-    return tuner.finish(evaluate=tuner.complete())  # timed out: the trials so far, no replay
+            result = StudyResult(tuner.study_name, tuner.out)
+    return StudyResult(**{**vars(result), 'interrupted': interrupted or bool(terminated)})
+
+
+@contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises KeyboardInterrupt as Ctrl-C does: both stop the study cleanly."""
+    def handler(_sig, _frame):
+        raise KeyboardInterrupt
+    with _on_sigterm(handler):
+        yield
+
+
+@contextmanager
+def sigterm_deferred() -> Iterator[list[int]]:
+    """A SIGTERM in the block (writing the outputs) is kept in the list it yields, not
+    acted on: the outputs are written whole; Ctrl-C still skips them."""
+    received: list[int] = []
+    with _on_sigterm(lambda sig, _frame: received.append(sig)):
+        yield received
+
+
+@contextmanager
+def _on_sigterm(handler) -> Iterator[None]:
+    """``handler`` for SIGTERM in the block; only the main thread can set one (a study run
+    from another thread keeps the process's)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _ports(run: TunerConfig, out: Path):

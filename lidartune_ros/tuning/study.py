@@ -1,10 +1,8 @@
 """The tuning loop: sequences -> augmentation -> target node -> metric -> Optuna study."""
 
 import logging
-import signal
 import time
 from collections.abc import Callable
-from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
@@ -56,18 +54,6 @@ if TYPE_CHECKING:  # annotations only
     from lidartune_ros.tuning.dataset import Data
 
 LOG = logging.getLogger('lidartune')
-
-
-@contextmanager
-def sigterm_as_interrupt():
-    """Turn SIGTERM into KeyboardInterrupt, so both stop the study cleanly."""
-    def handler(_sig, _frame):
-        raise KeyboardInterrupt
-    previous = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 class Control(Protocol):
@@ -253,10 +239,9 @@ class Tuner:
                 self.study.enqueue_trial(self.baseline, user_attrs={'baseline': True})
                 for params in self.warm:  # then the best of earlier studies
                     self.study.enqueue_trial(params, user_attrs={'warm_start': True})
-        with sigterm_as_interrupt():
-            run_shared(self.study, gate, n_trials, self._run_trial,
-                       lambda: time.monotonic() >= deadline or self.control.hold(),
-                       self._check, self._reseed)
+        run_shared(self.study, gate, n_trials, self._run_trial,
+                   lambda: time.monotonic() >= deadline or self.control.hold(),
+                   self._check, self._reseed)
 
     def complete(self) -> bool:
         """The study holds its ``n_trials`` trials, none of them still to run."""
@@ -327,6 +312,9 @@ class Tuner:
         """Evaluate the best trial and write the outputs. ``evaluate`` False (stopped
         early): no replay, the trials' own train scores."""
         chosen = chosen_trial(self.out, self.study)
+        if evaluate:
+            LOG.info('final evaluation: the baseline and trial %d on %d train and %d test '
+                     'sequences', chosen.number, len(self.data.train_raw), len(self.data.test))
         outcome = self._evaluate(chosen) if evaluate else self._scored(chosen)
         params = self.ros_params(chosen)
         summary = write_outputs(self.out, self.study, chosen, self.evaluator.target.name,
