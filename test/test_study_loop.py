@@ -5,6 +5,7 @@ aggregates, multi-objective Pareto fronts and the scan-rate constraint.
 """
 
 import json
+import re
 from types import SimpleNamespace
 
 import numpy as np
@@ -295,3 +296,57 @@ def test_one_seed_gives_the_same_parameters_twice(tmp_path, sampler):
         tuner.run(14)
         runs.append([t.params['x'] for t in tuner.study.trials])
     assert runs[0] == runs[1] and len(set(runs[0])) == 14
+
+
+def _leaves(cls, prefix: str = '') -> list[str]:
+    """Every key of the config schema, dotted: ``study.sampler.seed``, ``target.command``."""
+    import dataclasses
+    import typing
+    out = []
+    for f in dataclasses.fields(cls):
+        hint = typing.get_type_hints(cls)[f.name]
+        hint = next((h for h in typing.get_args(hint) if dataclasses.is_dataclass(h)), hint)
+        key = f'{prefix}{f.name}'
+        out += _leaves(hint, f'{key}.') if dataclasses.is_dataclass(hint) else [key]
+    return out
+
+
+def test_every_config_key_is_in_the_definition_or_said_not_to_change_a_value():
+    from lidartune_ros.config import TunerConfig
+    from lidartune_ros.tuning.definition import UNRECORDED, study_definition
+    cfg = parse_config({'data': {'train': ['x']}, 'replay': {'clock': True},
+                        'parameters': {'x': {'type': 'float', 'low': 0.0, 'high': 4.0}}})
+    definition = study_definition(cfg, [], [])
+
+    def recorded(key: str) -> bool:
+        node = definition
+        for part in key.split('.'):
+            if not isinstance(node, dict) or part not in node:
+                return False
+            node = node[part]
+        return True
+    keys = _leaves(TunerConfig)
+    assert len(keys) > 60 and 'target.command' in keys and 'study.sampler.seed' in keys
+    unplaced = [k for k in keys if not recorded(k)
+                and not any(k == u or k.startswith(f'{u}.') for u in UNRECORDED)]
+    assert unplaced == [], 'add them to the definition or to definition.UNRECORDED'
+    assert not any(recorded(u) for u in UNRECORDED if u != 'parameters')
+
+
+def test_a_rerun_with_another_node_command_or_replay_is_refused(tmp_path):
+    from dataclasses import replace
+    tuner, evaluator = _tuner(tmp_path, n_runs=1, n_trials=2)
+    tuner.run(2)
+    cfg = tuner.cfg
+    for other, change in [
+            (replace(cfg, target=replace(cfg.target, command=['other-node'])),
+             "target.command: [] -> ['other-node']"),
+            (replace(cfg, replay=replace(cfg.replay, max_step_m=5.0)),
+             'replay.max_step_m: 20.0 -> 5.0'),
+            (replace(cfg, study=replace(cfg.study, sampler=replace(cfg.study.sampler, seed=9))),
+             'study.sampler.seed: 3 -> 9')]:
+        with pytest.raises(ConfigError, match=re.escape(change)):
+            Tuner(other, evaluator, tuner.data, tmp_path, tuner.storage, 'fake')
+    more = replace(cfg, study=replace(cfg.study, n_trials=20, workers=2, timeout_min=5.0))
+    assert Tuner(more, evaluator, tuner.data, tmp_path, tuner.storage, 'fake').study_name == \
+        'fake'  # what cannot change a trial's value resumes

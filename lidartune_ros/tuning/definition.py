@@ -30,31 +30,58 @@ def digest(seq: 'Sequence') -> str:
     return h.hexdigest()[:16]
 
 
+# The config keys (and sections) left out of a study's definition, and why none of them can
+# change a trial's value; every other key of the schema is in it.
+UNRECORDED = {
+    'study.name': 'names the study', 'study.storage': 'where the study is kept',
+    'study.storage_file': 'where the storage URL is read', 'study.n_trials': 'how many trials',
+    'study.workers': 'how many trials run at once', 'study.timeout_min': 'when to stop',
+    'study.max_consecutive_fails': 'when to stop', 'study.warm_start': 'which trials run first',
+    'study.warm_start_k': 'which trials run first',
+    'target.startup_timeout_s': 'how long a node may take to come up',
+    'target.network': 'which network the node is on',
+    'parameters': 'recorded as the space (the inferred one with parameters: auto)',
+    'auto_space': 'what it infers is recorded as the space',
+    'data': 'read into the sequences, recorded as their digests (train, test)',
+    'base_dir': 'where the relative paths start',
+}
+
+
+NAMED = ('train', 'test', 'space', 'fixed')  # sections keyed by the user's names
+
+
 def study_definition(cfg: 'TunerConfig', train: Iterable['Sequence'],
                      test: Iterable['Sequence']) -> dict[str, Any]:
-    """A JSON-able record of what the study's values mean."""
-    obj = cfg.objective
-    objective = {'metric': obj.metric, 'aggregate': obj.aggregate, 'k': obj.k,
-                 'multi_objective': obj.multi_objective}
-    if obj.metric == 'kitti':
-        objective['lengths'] = list(obj.lengths)
-    if obj.metric in ('rpe', 'ape'):
-        objective.update(align=obj.align, delta=obj.delta, delta_unit=obj.delta_unit)
+    """A JSON-able record of what the study's values mean: every config key but those of
+    :data:`UNRECORDED`, the space, and the sequences' digests."""
+    record = {name: _recorded(getattr(cfg, name), name)
+              for name in (f.name for f in dataclasses.fields(cfg)) if name not in UNRECORDED}
     return json.loads(json.dumps({
+        **record,
         'space': {name: dataclasses.asdict(spec) for name, spec in cfg.parameters.items()},
-        'fixed': dict(cfg.fixed),
-        'objective': objective,
         'train': {seq.name: digest(seq) for seq in train},
         'test': {seq.name: digest(seq) for seq in test},
-        'augmentation': dataclasses.asdict(cfg.augmentation),
     }, default=str))
+
+
+def _recorded(value: Any, key: str) -> Any:
+    """``value`` (a config section) as plain data, without its unrecorded keys."""
+    if not dataclasses.is_dataclass(value):
+        return value
+    return {f.name: _recorded(getattr(value, f.name), f'{key}.{f.name}')
+            for f in dataclasses.fields(value) if f'{key}.{f.name}' not in UNRECORDED}
 
 
 def differences(stored: Mapping[str, Any], current: Mapping[str, Any],
                 prefix: str = '') -> list[str]:
-    """``key: stored -> current`` for every leaf that differs."""
+    """``key: stored -> current`` for every leaf that differs; a config key the stored
+    definition does not have (it was recorded before the key was) is not a difference, a
+    sequence, parameter or fixed value added is."""
+    named = prefix.split('.')[0] in NAMED
     out = []
     for key in sorted(set(stored) | set(current)):
+        if key not in stored and not named:
+            continue
         a, b = stored.get(key, '(none)'), current.get(key, '(none)')
         if isinstance(a, dict) and isinstance(b, dict):
             out += differences(a, b, f'{prefix}{key}.')
