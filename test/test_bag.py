@@ -191,3 +191,30 @@ def test_ground_truth_from_tf_moved_onto_the_lidar(tmp_path, small_seq):
     assert np.abs(without.gt.positions - small_seq.gt.positions).max() > 1.0
     with pytest.raises(SequenceError, match="no transform from 'map' to 'base_footprint'"):
         read_sequence(bag, ground_truth=GroundTruthSource(tf=('map', 'base_footprint')))
+
+
+def _noise_into(file, at_byte: int, size: int = 200_000) -> None:
+    """Random bytes written over ``file`` from ``at_byte`` (as ``dd conv=notrunc`` does)."""
+    with open(file, 'r+b') as f:
+        f.seek(at_byte)
+        f.write(np.random.default_rng(0).bytes(size))
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_a_bag_damaged_inside_is_refused_naming_the_damage(tmp_path, small_seq, storage):
+    bag = write_sequence(tmp_path / 'bag', small_seq, storage=storage)
+    assert len(read_sequence(bag)) == len(small_seq)  # as written: its checks pass
+    (file,) = [f for f in bag.iterdir() if f.suffix in ('.mcap', '.db3')]
+    _noise_into(file, file.stat().st_size // 3)  # inside a chunk, or a table's pages
+    needle = 'Chunk checksum mismatch' if storage == 'mcap' else 'SQLite finds'
+    with pytest.raises(SequenceError, match=f'damaged bag.*{needle}'):
+        read_sequence(bag)
+
+
+def test_points_beyond_any_lidar_range_are_refused(tmp_path, small_seq):
+    clouds = [c.copy() for c in small_seq.clouds]
+    clouds[6]['x'][:3] = [3.4e38, 2e4, 6e3]  # what random bytes in a float32 look like
+    bag = write_sequence(tmp_path / 'far', replace(small_seq, clouds=tuple(clouds)))
+    with pytest.raises(SequenceError, match=r'scan 6 on .* has 3 points farther than 5000 m '
+                                            r'\(up to 3.4e\+38 m\)'):
+        read_sequence(bag)

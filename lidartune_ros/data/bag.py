@@ -18,6 +18,7 @@ from lidartune_ros.data.clouds import CloudFile
 from lidartune_ros.data.conversions import pose_matrix, position_quaternion, sec_nanosec, stamp_ns
 from lidartune_ros.data.ground_truth import GroundTruthSource, read_gt_file
 from lidartune_ros.data.imu import IMU_TYPE, Imu
+from lidartune_ros.data.integrity import check_sqlite, seal_mcap
 from lidartune_ros.data.sequence import Sequence, gt_at_scans
 from lidartune_ros.data.tf_tree import TfTree
 from lidartune_ros.data.trajectory import Trajectory, not_increasing_at
@@ -32,12 +33,14 @@ STORAGES = {'sqlite3': StoragePlugin.SQLITE3, 'mcap': StoragePlugin.MCAP}
 
 
 TF_TYPE = 'tf2_msgs/msg/TFMessage'
+MAX_RANGE_M = 5000.0  # farther than any LiDAR measures: a point beyond is damage
 TF_TOPICS = {'/tf': False, '/tf_static': True}  # topic: is static
 
 
 def _open(path: Path) -> AnyReader:
     if not path.exists():
         raise SequenceError(f'{path}: no such bag')
+    check_sqlite(path)
     try:
         reader = AnyReader([path], default_typestore=TYPESTORE)
         reader.open()
@@ -61,11 +64,20 @@ def _connections(reader: AnyReader, path: Path, topic: str, types: Iterable[str]
 
 
 def _messages(reader: AnyReader, path: Path, conns: list) -> Iterator[Any]:
+    """The messages of ``conns`` deserialized; a damaged part of the bag (a chunk failing
+    its checksum, truncated storage) one SequenceError naming where it starts."""
+    done, logged_ns = 0, None
     try:
-        for conn, _, raw in reader.messages(connections=conns):
+        for conn, stamp, raw in reader.messages(connections=conns):
+            logged_ns = stamp
             yield reader.deserialize(raw, conn.msgtype)
-    except Exception as err:  # noqa: BLE001 - truncated storage surfaces here
-        raise SequenceError(f'{path}: damaged bag: {type(err).__name__}: {err}') from None
+            done += 1
+    except Exception as err:  # noqa: BLE001 - rosbags' ReaderError, sqlite's, the decoder's
+        where = 'before its first message' if logged_ns is None else \
+            f'after message {done} of {", ".join(sorted({c.topic for c in conns}))} ' \
+            f'(logged at {logged_ns * 1e-9:.3f} s)'
+        raise SequenceError(f'{path}: damaged bag {where}: {type(err).__name__}: {err}') \
+            from None
 
 
 def read_sequence(path: Path | str, cloud_topic: str = '/points',
@@ -185,6 +197,11 @@ def _decoded(reader: AnyReader, path: Path, conns: list, topic: str,
         points = pointcloud.cloud_to_array(msg)
         if not len(points):
             raise SequenceError(f'{path}: scan {i} on {topic!r} has no valid points')
+        far = pointcloud.beyond(points, MAX_RANGE_M)
+        if far:
+            raise SequenceError(f'{path}: scan {i} on {topic!r} has {far[0]} points farther '
+                                f'than {MAX_RANGE_M:g} m (up to {far[1]:.3g} m), which no '
+                                f'LiDAR measures: a damaged bag?')
         frame[0] = msg.header.frame_id or frame[0]
         yield stamp_ns(msg.header.stamp), points
     if i < 0:
@@ -376,6 +393,8 @@ def write_sequence(path: Path | str, seq: Sequence, *, cloud_topic: str = '/poin
                 records = chain(records, _carried_records(writer, Path(carry_from), written))
             for conn, ts, data in records:
                 writer.write(conn, ts, data)
+        for mcap in tmp.glob('*.mcap'):  # its chunks checked as they are read
+            seal_mcap(mcap)
         tmp.rename(path)
     finally:
         shutil.rmtree(staging, ignore_errors=True)

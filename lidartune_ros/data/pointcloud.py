@@ -88,6 +88,14 @@ def xyz(points: np.ndarray) -> np.ndarray:
     return np.column_stack([points['x'], points['y'], points['z']]).astype(np.float64)
 
 
+def beyond(points: np.ndarray, range_m: float) -> tuple[int, float] | None:
+    """How many points lie farther than ``range_m`` from the sensor, and the farthest; None
+    when none does."""
+    ranges = np.linalg.norm(xyz(points), axis=1)
+    far = ranges > range_m
+    return (int(far.sum()), float(ranges.max())) if far.any() else None
+
+
 def time_field(points: np.ndarray) -> str | None:
     """Name of the per-point time field, if the cloud has one."""
     names = points.dtype.names or ()
