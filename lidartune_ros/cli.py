@@ -379,7 +379,7 @@ def tuner_main(argv: list[str] | None = None) -> int:
     if '--help' in argv or '-h' in argv:
         print(tuner_main.__doc__ + '\n\nROS parameters: config, n_trials, storage, study, out, '
               'new_study, force_resume, '
-              'workers, network, timeout_min. See the README (Config).')
+              'workers, network, timeout_min. See docs/configuration.md.')
         return 0
     from lidartune_ros.ros.tuner_node import serve
     try:

@@ -1,9 +1,12 @@
 """``--out``: one tune at a time on it, the lock released however the tune ends."""
 
+import fcntl
 import subprocess
 import time
 
 import yaml
+
+from lidartune_ros.outdir import LOCK
 
 from conftest import cli, lidartune
 
@@ -36,5 +39,5 @@ def test_a_second_tune_on_the_same_out_is_refused_until_the_first_ends(tmp_path,
     finally:
         first.kill()  # SIGKILL: no clean-up of ours runs, the kernel drops the lock
         first.wait()
-    again = cli('tune', str(config), '--out', str(out), '--n-trials', '2')
-    assert again.returncode == 0, again.stderr[-2000:]
+    with open(out / LOCK) as lock:  # the kernel dropped it with the process
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
