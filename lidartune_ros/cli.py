@@ -13,6 +13,7 @@ from lidartune_ros.config import AUGMENT_MODELS, NETWORK_MODES
 from lidartune_ros.errors import LidartuneError, one_line
 
 if TYPE_CHECKING:  # annotations only
+    from lidartune_ros.config import ObjectiveConfig
     from lidartune_ros.ros.tuner_node import TunerNode
 
 LOG = logging.getLogger('lidartune')
@@ -92,13 +93,8 @@ def _read_traj(path: str, topic: str, times: str | None):
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from lidartune_ros.config import ObjectiveConfig
     from lidartune_ros.metrics import Reference, metric_for
-    lengths = {'lengths': [float(v) for v in args.lengths.split(',')]} if args.lengths else {}
-    metric = metric_for(ObjectiveConfig(
-        metric=args.metric, max_diff_ms=args.max_diff_ms, delta=args.delta,
-        delta_unit=args.delta_unit, align='sim3' if args.correct_scale else args.align or '',
-        **lengths))
+    metric = metric_for(_objective(args))
     est = _read_traj(args.est, args.est_topic, args.est_times)
     if metric.needs_ground_truth:
         ref = Reference(gt=_read_traj(args.gt, args.gt_topic, args.gt_times))
@@ -115,6 +111,33 @@ def _evaluate(args: argparse.Namespace) -> int:
         for key, value in result.extra.items():
             print(f'  {key}: {value:.6g}')
     return 0
+
+
+def _objective(args: argparse.Namespace) -> 'ObjectiveConfig':
+    """``evaluate``'s flags as an objective, checked as a config's (errors name the flag)."""
+    from lidartune_ros.config import parse_config
+    from lidartune_ros.errors import ConfigError
+    objective = {'metric': args.metric, 'max_diff_ms': args.max_diff_ms, 'delta': args.delta,
+                 'delta_unit': args.delta_unit}
+    if args.correct_scale or args.align:
+        objective['align'] = 'sim3' if args.correct_scale else args.align
+    if args.lengths:
+        objective['lengths'] = args.lengths
+    try:
+        return parse_config({'objective': objective, 'data': {'train': ['-']}}).objective
+    except ConfigError as err:
+        key, _, why = str(err).partition(': ')
+        flag = '--' + key.removeprefix('objective.').split('[')[0].replace('_', '-')
+        raise ConfigError(f'{flag}: {why}') from None
+
+
+def _lengths(text: str) -> list[float]:
+    """``--lengths 100,200,300``: segment lengths [m]."""
+    try:
+        return [float(v) for v in text.split(',')]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'segment lengths in metres, comma-separated '
+                                         f'(100,200,300), got {text!r}') from None
 
 
 def _auto_config(args: argparse.Namespace) -> Path:
@@ -287,7 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--metric', choices=['kitti', 'rpe', 'ape', 'drift'], default='kitti',
                    help='drift: --gt is the bag of a closed loop (first and last scans)')
     p.add_argument('--cloud-topic', default='/points', help='drift: the scans in --gt')
-    p.add_argument('--lengths', help='KITTI segment lengths, e.g. 100,200,300')
+    p.add_argument('--lengths', type=_lengths, help='KITTI segment lengths, e.g. 100,200,300')
     p.add_argument('--json', action='store_true')
     p.add_argument('--gt-topic', default='/ground_truth')
     p.add_argument('--est-topic', default='/kiss/odometry')
