@@ -350,3 +350,34 @@ def test_a_rerun_with_another_node_command_or_replay_is_refused(tmp_path):
     more = replace(cfg, study=replace(cfg.study, n_trials=20, workers=2, timeout_min=5.0))
     assert Tuner(more, evaluator, tuner.data, tmp_path, tuner.storage, 'fake').study_name == \
         'fake'  # what cannot change a trial's value resumes
+
+
+@pytest.mark.parametrize('cut', [0, 1], ids=['baseline', 'warm start'])
+def test_an_enqueued_trial_cut_short_by_a_signal_runs_again_on_resume(tmp_path, cut):
+    """The baseline and the warm-start trials are not the sampler's to draw again."""
+    (tmp_path / 'earlier').mkdir()
+    earlier, _ = _tuner(tmp_path / 'earlier', n_trials=8)
+    earlier.run(8)
+    tuner, evaluator = _tuner(tmp_path, n_runs=1, n_trials=4,
+                              warm_start=[str(tmp_path / 'earlier')], warm_start_k=1)
+    assert len(tuner.warm) == 1
+    score = evaluator.score
+
+    def interrupted_once(seq, values, progress=lambda done: None):
+        if len(evaluator.calls) == cut:
+            evaluator.calls.append(None)
+            raise KeyboardInterrupt
+        return score(seq, values, progress)
+    evaluator.score = interrupted_once
+    with pytest.raises(KeyboardInterrupt):
+        tuner.run(4)
+    again, _ = _tuner(tmp_path, n_runs=1, n_trials=4,
+                      warm_start=[str(tmp_path / 'earlier')], warm_start_k=1)
+    again.run(4)
+    trials = again.study.trials
+    kinds = ['baseline' if t.user_attrs.get('baseline') else
+             'warm' if t.user_attrs.get('warm_start') else 'sampled' for t in trials]
+    done = [k for k, t in zip(kinds, trials) if t.state == optuna.trial.TrialState.COMPLETE]
+    assert done.count('baseline') == 1 and done.count('warm') == 1, kinds
+    assert trials[cut].user_attrs['fail_reason'] == 'interrupted'
+    assert sum(t.state == optuna.trial.TrialState.COMPLETE for t in trials) == 4

@@ -39,7 +39,7 @@ from lidartune_ros.tuning.space import (
     space_yaml,
     suggest,
 )
-from lidartune_ros.tuning.stop_rules import why_stop
+from lidartune_ros.tuning.stop_rules import INTERRUPTED, why_stop
 from lidartune_ros.tuning.storage import open_study
 from lidartune_ros.tuning.warm_start import warm_start
 from lidartune_ros.tuning.workers import (
@@ -209,7 +209,7 @@ class Tuner:
             LOG.exception('  trial %d FAIL: %s', trial.number, reason)
             raise LidartuneError(reason) from err
         except KeyboardInterrupt:
-            trial.set_user_attr('fail_reason', 'interrupted')
+            trial.set_user_attr('fail_reason', INTERRUPTED)
             raise
         finally:
             trial.set_user_attr('scans', replayed[0])
@@ -235,13 +235,29 @@ class Tuner:
         deadline = self._started + 60.0 * timeout_min if timeout_min else float('inf')
         gate = TrialGate(self.storage, self.study_name)
         with gate():
-            if not self.study.get_trials(deepcopy=False):  # trial 0: the node's own values
-                self.study.enqueue_trial(self.baseline, user_attrs={'baseline': True})
-                for params in self.warm:  # then the best of earlier studies
-                    self.study.enqueue_trial(params, user_attrs={'warm_start': True})
+            for params, attrs in self._planned(self.study.get_trials(deepcopy=False)):
+                self.study.enqueue_trial(params, user_attrs=attrs)
         run_shared(self.study, gate, n_trials, self._run_trial,
                    lambda: time.monotonic() >= deadline or self.control.hold(),
                    self._check, self._reseed)
+
+    def _planned(self, trials: list[optuna.trial.FrozenTrial]) -> list[tuple[dict, dict]]:
+        """The trials to enqueue: in a new study the node's own values (trial 0), then the
+        best of earlier studies; in a resumed one those of them a signal cut short every
+        time they ran (the sampler draws its own trials again, not these)."""
+        planned = [(self.baseline, {'baseline': True})] + [
+            (params, {'warm_start': True}) for params in self.warm]
+        if not trials:
+            return planned
+
+        def cut_short(params: dict, attrs: dict) -> bool:
+            (kind,) = attrs
+            runs = [t for t in trials if t.user_attrs.get(kind) and
+                    (kind == 'baseline' or t.params == params)]
+            return bool(runs) and all(t.state == optuna.trial.TrialState.FAIL and
+                                      t.user_attrs.get('fail_reason') == INTERRUPTED
+                                      for t in runs)
+        return [(params, attrs) for params, attrs in planned if cut_short(params, attrs)]
 
     def complete(self) -> bool:
         """The study holds its ``n_trials`` trials, none of them still to run."""
