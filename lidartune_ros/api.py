@@ -18,7 +18,7 @@ from lidartune_ros.outdir import locked, output_dir
 from lidartune_ros.pipelines import pipeline_for
 from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.ports import PlayerPort, TargetPort
-from lidartune_ros.storage_url import mask_url
+from lidartune_ros.storage_url import mask_url, sqlite_url
 from lidartune_ros.tuning.dataset import load_data
 from lidartune_ros.tuning.evaluator import Evaluator
 from lidartune_ros.tuning.result import StudyResult
@@ -44,7 +44,7 @@ def tune(run: TunerConfig, target: TargetPort | None = None, player: PlayerPort 
         raise ConfigError(f'resume: must be one of {", ".join(RESUME)}, got {resume!r}')
     out = Path(out).resolve()
     output_dir(out)
-    storage = run.study.storage or f'sqlite:///{out / "study.db"}'
+    storage = run.study.storage or sqlite_url(out / 'study.db')
     with ExitStack() as stack:
         if not pool_worker:  # a pool's workers share the --out of the tune that started them
             stack.enter_context(locked(out))

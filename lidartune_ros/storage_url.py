@@ -2,8 +2,11 @@
 
 import urllib.parse
 import warnings
+from pathlib import Path
 
 import optuna
+
+from lidartune_ros.errors import LidartuneError
 
 STORAGE_ENV = 'LIDARTUNE_STORAGE'  # the storage URL, kept off command lines and out of nodes
 SECRET_WORDS = ('password', 'passwd', 'pwd', 'secret', 'token')  # in a query parameter's name
@@ -12,9 +15,13 @@ HEARTBEAT_S = 5  # a running trial's heartbeat period [s]
 GRACE_S = 20  # a trial without a heartbeat this long [s] is failed and retried
 
 
-def make_storage(url: str) -> optuna.storages.BaseStorage:
+def make_storage(url: str, create: bool = True) -> optuna.storages.BaseStorage:
     """RDB storage (SQLite, PostgreSQL, MySQL) with heartbeats: a dead worker's trial is
-    failed after ``GRACE_S`` and retried; ``journal:///path`` for Optuna's journal file."""
+    failed after ``GRACE_S`` and retried; ``journal:///path`` for Optuna's journal file.
+    ``create`` False: a SQLite or journal file that is not there is a LidartuneError (opening
+    it would leave an empty one behind)."""
+    if not create and (missing := _missing_file(url)):
+        raise LidartuneError(f'no study storage at {missing}')
     if url.startswith('journal:///'):
         from optuna.storages.journal import JournalFileBackend
         return optuna.storages.JournalStorage(JournalFileBackend(url[len('journal:///'):]))
@@ -28,6 +35,21 @@ def make_storage(url: str) -> optuna.storages.BaseStorage:
                 max_retry=3))
 
 
+def sqlite_url(path: Path) -> str:
+    """``sqlite:///PATH``, the path quoted (``?``, ``#`` or ``%`` in a folder's name)."""
+    from sqlalchemy.engine import URL  # noqa: PLC0415 - 0.3 s, only where a URL is
+    return URL.create('sqlite', database=str(path)).render_as_string()
+
+
+def _missing_file(url: str) -> str:
+    """The file a SQLite or journal ``url`` names when it does not exist, else ''."""
+    if url.startswith('journal:///'):
+        path = url[len('journal:///'):]
+    elif url.startswith('sqlite') and (parsed := _parsed(url)) is not None:
+        path = parsed.database or ''
+    else:
+        return ''
+    return path if path and path != ':memory:' and not Path(path).is_file() else ''
 
 
 def mask_url(url: str) -> str:

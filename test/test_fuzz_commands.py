@@ -93,14 +93,19 @@ def argvs(draw, command: str) -> tuple[list[str], Path]:
 
 
 def _runs_cleanly(argv: list[str], out: Path) -> None:
+    """``lidartune ARGV`` run in an empty working directory: exit 0, or 2 with one error
+    line and nothing left behind, in ``out`` or in the working directory."""
     TRIED[argv[0]] += 1
-    stderr = io.StringIO()
+    stderr, here, cwd = io.StringIO(), out.parent / 'cwd', os.getcwd()
+    here.mkdir()
     try:
+        os.chdir(here)
         with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
             code = cli.main(argv)
     except SystemExit as done:  # argparse: --help, or a usage error
         code = done.code
     finally:
+        os.chdir(cwd)
         text = stderr.getvalue()
     assert code in (0, 2), (argv, code, text[-2000:])
     assert 'Traceback' not in text, (argv, text[-3000:])
@@ -110,6 +115,7 @@ def _runs_cleanly(argv: list[str], out: Path) -> None:
         assert len(errors) == 1, (argv, text[-2000:])
         assert not out.exists() or not any(out.iterdir()) if out.is_dir() else \
             not out.exists(), (argv, 'left behind', out)
+        assert not any(here.iterdir()), (argv, 'left behind', sorted(here.iterdir()))
     shutil.rmtree(out.parent, ignore_errors=True)
 
 

@@ -84,3 +84,20 @@ def test_the_node_and_its_guard_get_no_storage_url(tmp_path):
     finally:
         process.stop()
     assert os.environ.get(STORAGE_ENV) is None
+
+
+@pytest.mark.parametrize('name', ['plain', 'a?b#c', '%41', '{b: 1}'])
+def test_report_of_no_study_leaves_no_database_behind(tmp_path, name):
+    out = tmp_path / name
+    run = cli('report', str(out), '--study', 's', timeout=120)
+    assert run.returncode == 2 and 'no study storage at' in run.stderr, run.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # nor in a folder of its name
+
+
+def test_sqlite_url_keeps_the_characters_of_a_folders_name(tmp_path):
+    from sqlalchemy.engine import make_url
+
+    from lidartune_ros.storage_url import sqlite_url
+    for name in ('a?b#c', '%41', 'x y', '{b: 1}'):
+        path = tmp_path / name / 'study.db'
+        assert make_url(sqlite_url(path)).database == str(path)

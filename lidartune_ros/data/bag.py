@@ -18,7 +18,7 @@ from lidartune_ros.data.clouds import CloudFile
 from lidartune_ros.data.conversions import pose_matrix, position_quaternion, sec_nanosec, stamp_ns
 from lidartune_ros.data.ground_truth import GroundTruthSource, read_gt_file
 from lidartune_ros.data.imu import IMU_TYPE, Imu
-from lidartune_ros.data.integrity import check_sqlite, seal_mcap
+from lidartune_ros.data.integrity import check_sqlite, seal_mcap, sqlite_path_ok
 from lidartune_ros.data.sequence import Sequence, gt_at_scans
 from lidartune_ros.data.tf_tree import TfTree
 from lidartune_ros.data.trajectory import Trajectory, not_increasing_at
@@ -380,6 +380,8 @@ def write_sequence(path: Path | str, seq: Sequence, *, cloud_topic: str = '/poin
         raise SequenceError(f'storage must be one of {", ".join(STORAGES)}, but got {storage!r}')
     if path.exists():
         raise SequenceError(f'{path}: already exists; refusing to overwrite a bag')
+    if storage == 'sqlite3':
+        sqlite_path_ok(path)
     staging = path.with_name(f'.{path.name}.partial')
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir(parents=True)

@@ -8,7 +8,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from lidartune_ros.config import TunerConfig
-from lidartune_ros.data.trajectory import Trajectory, read_kitti, read_tum
+from lidartune_ros.data.trajectory import Trajectory, read_kitti, read_text, read_tum
 from lidartune_ros.errors import SequenceError
 
 
@@ -60,5 +60,5 @@ def read_gt_file(source: GroundTruthSource) -> Trajectory:
 
 def read_trajectory_file(path: Path | str, times: Path | str | None = None) -> Trajectory:
     """A TUM file, or a KITTI one (12 numbers a line, stamped by ``times``)."""
-    first = Path(path).read_text().split('\n', 1)[0].split() if Path(path).is_file() else []
+    first = read_text(path).split('\n', 1)[0].split() if Path(path).is_file() else []
     return read_kitti(path, times) if len(first) == 12 else read_tum(path)

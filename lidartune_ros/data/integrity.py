@@ -5,6 +5,7 @@ import sqlite3
 import struct
 import zlib
 from pathlib import Path
+from urllib.request import pathname2url
 
 from lidartune_ros.errors import SequenceError
 
@@ -40,13 +41,17 @@ def seal_mcap(path: Path) -> int:
     return sealed
 
 
+URI_SPECIAL = '%?#'  # rosbags opens SQLite bags by an unquoted file: URI
+
+
 def check_sqlite(path: Path) -> None:
     """SQLite's ``quick_check`` of every database of bag ``path``: a damaged page is one
-    SequenceError naming the file."""
+    SequenceError naming the file, as is a path rosbags cannot open a SQLite bag under."""
     files = sorted(path.glob('*.db3')) if path.is_dir() else [path]
     for db in (f for f in files if f.suffix == '.db3'):
+        sqlite_path_ok(db)
         try:
-            with sqlite3.connect(f'file:{db}?mode=ro', uri=True) as conn:
+            with sqlite3.connect(f'file:{pathname2url(str(db))}?mode=ro', uri=True) as conn:
                 verdict = conn.execute('PRAGMA quick_check').fetchone()[0]
         except sqlite3.DatabaseError as err:
             verdict = str(err)
@@ -55,3 +60,13 @@ def check_sqlite(path: Path) -> None:
                      if line.strip(' *') and not line.strip(' *').startswith('in database')]
             more = f' (and {len(lines) - 1} more)' if len(lines) > 1 else ''
             raise SequenceError(f'{db}: damaged bag: SQLite finds {lines[0]}{more}')
+
+
+def sqlite_path_ok(path: Path) -> None:
+    """SequenceError when rosbags could not open a SQLite bag at ``path`` (a ``%``, ``?`` or
+    ``#`` in it), saying how to go on."""
+    special = sorted({c for c in str(Path(path).resolve()) if c in URI_SPECIAL})
+    if special:
+        raise SequenceError(f'{path}: a SQLite bag cannot be read or written under a path '
+                            f'with {" or ".join(special)} in it (rosbags opens it as a URI): '
+                            f'rename the folder, or use MCAP (--storage mcap)')

@@ -168,13 +168,22 @@ def write_kitti(path: Path | str, traj: Trajectory) -> None:
         np.savetxt(out, traj.poses[:, :3, :].reshape(len(traj), 12), fmt='%.9g')
 
 
-def _load_rows(path: Path | str, n_cols: int) -> np.ndarray:
-    path = Path(path)
+def read_text(path: Path | str) -> str:
+    """A trajectory file's text; MetricError naming the file when it cannot be read or is
+    not text."""
     try:
-        rows = [line.split() for line in path.read_text().splitlines()
-                if line.strip() and not line.lstrip().startswith('#')]
+        return Path(path).read_text(encoding='utf-8')
     except OSError as err:
         raise MetricError(f'{path}: {err.strerror}') from None
+    except UnicodeDecodeError as err:
+        raise MetricError(f'{path}: not a text trajectory file (byte '
+                          f'0x{err.object[err.start]:02x} at offset {err.start})') from None
+
+
+def _load_rows(path: Path | str, n_cols: int) -> np.ndarray:
+    path = Path(path)
+    rows = [line.split() for line in read_text(path).splitlines()
+            if line.strip() and not line.lstrip().startswith('#')]
     if not rows:
         raise MetricError(f'{path}: empty trajectory file')
     for number, row in enumerate(rows, 1):

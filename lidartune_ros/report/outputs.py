@@ -15,7 +15,7 @@ import yaml
 from lidartune_ros.atomic import atomic_open, write_atomic
 from lidartune_ros.data.trajectory import Trajectory, write_tum
 from lidartune_ros.errors import LidartuneError, one_line
-from lidartune_ros.storage_url import STORAGE_ENV, make_storage, mask_url, scrub
+from lidartune_ros.storage_url import STORAGE_ENV, make_storage, mask_url, scrub, sqlite_url
 
 STUDY_REF = 'study.json'  # OUT/study.json: which study, in which storage (masked)
 
@@ -63,12 +63,12 @@ def load_recorded_study(out: Path, study: str | None = None,
     if not name:
         raise LidartuneError(f'{out}: no {STUDY_REF} (is this the --out of a tune?); give '
                              f'the study name and its storage URL')
-    url = storage or recorded.get('storage') or f'sqlite:///{(out / "study.db").resolve()}'
+    url = storage or recorded.get('storage') or sqlite_url((out / 'study.db').resolve())
     if '***' in url:
         raise LidartuneError(f'the study is in {url}: give its password with --storage URL '
                              f'or ${STORAGE_ENV}')
     try:
-        return optuna.load_study(study_name=name, storage=make_storage(url))
+        return optuna.load_study(study_name=name, storage=make_storage(url, create=False))
     except Exception as err:  # noqa: BLE001 - unknown study name or unreachable storage
         raise LidartuneError(f'cannot load study {name!r} from {mask_url(url)}: '
                              f'{scrub(one_line(err), url)}') from None
