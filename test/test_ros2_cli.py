@@ -1,9 +1,11 @@
-"""What a ROS user types: a colcon build of this package, then ``ros2 run``, ``ros2 param``,
-``ros2 topic`` and ``ros2 service`` (the real ros2cli of ``../shared/ros2cli``)."""
+"""What a ROS user types: a colcon build of this package, then ``ros2 run``, ``ros2 launch``,
+``ros2 param``, ``ros2 topic`` and ``ros2 service`` (the real ros2cli of ``../shared/ros2cli``)."""
 
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import optuna
@@ -11,6 +13,8 @@ import pytest
 import yaml
 
 from lidartune_ros.ros.environment import ros_environment
+
+from conftest import nodes_of_this_session
 
 ROOT = Path(__file__).resolve().parents[1]
 ROS2 = ROOT.parent / 'shared' / 'ros2cli' / 'ros2'
@@ -76,3 +80,72 @@ def test_ros2_run_the_tuner_with_workers_watch_and_stop_it(workspace, tmp_path, 
     study = optuna.load_study(study_name='ros2cli', storage=f'sqlite:///{out / "study.db"}')
     assert 1 <= len(study.trials) < 60
     assert (out / 'worker1.log').is_file() and (out / 'best_params.yaml').is_file()
+
+
+def _config(tmp_path: Path, bag: Path, n_trials: int = 60) -> Path:
+    config = tmp_path / 'tuner.yaml'
+    config.write_text(yaml.safe_dump({
+        'study': {'name': 'launched', 'n_trials': n_trials,
+                  'sampler': {'type': 'random', 'seed': 0}},
+        'target': {'command': ['lidartune', 'kiss-icp-node', '--ros-args', '-r',
+                               'pointcloud_topic:=/points', '-p',
+                               'registration.max_num_threads:=1']},
+        'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}},
+        'data': {'train': [str(bag)]}, 'objective': {'metric': 'rpe'}}))
+    return config
+
+
+@pytest.mark.slow
+def test_ros2_launch_runs_a_study_and_ctrl_c_stops_it_with_its_outputs(workspace, tmp_path,
+                                                                       small_bag):
+    out = tmp_path / 'out'
+    config = _config(tmp_path, small_bag)
+    done = _ros2(workspace, 'launch', 'lidartune_ros', 'tune.launch.py', f'config:={config}',
+                 'n_trials:=3', f'out:={out}', timeout=300)
+    assert 'process has finished cleanly' in done, done[-3000:]
+    study = optuna.load_study(study_name='launched', storage=f'sqlite:///{out / "study.db"}')
+    assert [t.state.name for t in study.trials] == ['COMPLETE'] * 3
+    assert (out / 'summary.md').is_file()
+
+    again = tmp_path / 'again'
+    launch = _user_shell(workspace, 'launch', 'lidartune_ros', 'tune.launch.py',
+                         f'config:={config}', f'out:={again}')
+    try:
+        deadline = time.monotonic() + 180
+        while _complete(again) < 1 and time.monotonic() < deadline:
+            time.sleep(0.5)
+        launch.send_signal(signal.SIGINT)  # Ctrl-C in the terminal of ros2 launch
+        log, _ = launch.communicate(timeout=180)
+    finally:
+        launch.kill()
+    assert 'Traceback' not in log, log[-3000:]
+    assert (again / 'best_params.yaml').is_file() and (again / 'report.html').is_file()
+    assert 'Interrupted' in (again / 'summary.md').read_text()
+    assert not nodes_of_this_session(), 'a node outlived ros2 launch'
+
+
+def _complete(out: Path) -> int:
+    try:
+        study = optuna.load_study(study_name='launched', storage=f'sqlite:///{out / "study.db"}')
+    except Exception:  # noqa: BLE001 - not created yet
+        return 0
+    return len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,)))
+
+
+def test_ros2_launch_starts_a_bundled_node_as_kiss_icp_s_launch_file_does(workspace,
+                                                                          tmp_path):
+    params = tmp_path / 'best_params.yaml'
+    params.write_text(yaml.safe_dump({'kiss_icp_node': {'ros__parameters': {
+        'mapping.voxel_size': 0.7, 'registration.max_num_threads': 1}}}))
+    node = _user_shell(workspace, 'launch', 'lidartune_ros', 'kiss_icp.launch.py',
+                       'topic:=/velodyne_points', f'config_file:={params}')
+    try:
+        voxel = _ros2(workspace, 'param', 'get', '--no-daemon', '--timeout', '20',
+                      '/kiss_icp_node', 'mapping.voxel_size')
+        topics = _ros2(workspace, 'node', 'info', '--no-daemon', '--spin-time', '3',
+                       '/kiss_icp_node')
+    finally:
+        node.send_signal(signal.SIGINT)
+        node.communicate(timeout=60)
+    assert 'Double value is: 0.7' in voxel, voxel
+    assert '/velodyne_points: sensor_msgs/msg/PointCloud2' in topics, topics

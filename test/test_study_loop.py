@@ -326,7 +326,7 @@ def test_every_config_key_is_in_the_definition_or_said_not_to_change_a_value():
             node = node[part]
         return True
     keys = _leaves(TunerConfig)
-    assert len(keys) > 60 and 'target.command' in keys and 'study.sampler.seed' in keys
+    assert len(keys) > 60 and 'target.command' in keys and 'study.sampler.type' in keys
     unplaced = [k for k in keys if not recorded(k)
                 and not any(k == u or k.startswith(f'{u}.') for u in UNRECORDED)]
     assert unplaced == [], 'add them to the definition or to definition.UNRECORDED'
@@ -343,8 +343,9 @@ def test_a_rerun_with_another_node_command_or_replay_is_refused(tmp_path):
              "target.command: [] -> ['other-node']"),
             (replace(cfg, replay=replace(cfg.replay, max_step_m=5.0)),
              'replay.max_step_m: 20.0 -> 5.0'),
-            (replace(cfg, study=replace(cfg.study, sampler=replace(cfg.study.sampler, seed=9))),
-             'study.sampler.seed: 3 -> 9')]:
+            (replace(cfg, study=replace(cfg.study, sampler=replace(cfg.study.sampler,
+                                                                   type='tpe'))),
+             'study.sampler.type: random -> tpe')]:
         with pytest.raises(ConfigError, match=re.escape(change)):
             Tuner(other, evaluator, tuner.data, tmp_path, tuner.storage, 'fake')
     more = replace(cfg, study=replace(cfg.study, n_trials=20, workers=2, timeout_min=5.0))

@@ -1,0 +1,6 @@
+"""``genz_icp_node``: ``odometry.launch.py`` with ``node:=genz_icp_node``."""
+from lidartune_ros.ros.launching import odometry_launch
+
+
+def generate_launch_description():
+    return odometry_launch('genz_icp_node')
