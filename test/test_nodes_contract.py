@@ -216,3 +216,34 @@ def test_every_parameter_is_described_and_auto_takes_the_curated_space(node):
     assert all(name == p.name for name, p in info.items())
     _, how = infer_space(info, node_name=target.name)
     assert how and all(h.startswith('curated (config/spaces/') for h in how.values()), how
+
+
+EDGE_VALUES = {'double': [0.0, -1.0, float('nan'), float('inf'), -float('inf'), 1e308, 1e-308],
+               'integer': [0, -1, 2**63 - 1, -2**63], 'bool': [True, False]}
+
+
+def test_every_parameter_at_its_edges_is_refused_or_taken_and_the_node_lives(node, seq_of):
+    """0, negative, NaN, inf and the type's extremes for each ranged parameter (what a space
+    may search): refused with a reason, or taken; after each the node resets and registers
+    scans."""
+    target, player, _, spec = node
+    info = {n: p for n, p in target.describe().items() if not p.read_only
+            and p.type in EDGE_VALUES and p.low is not None}
+    defaults = {n: p.value for n, p in info.items()}
+    seq = _first(seq_of(spec), 2)
+    try:
+        for name, param in info.items():
+            for value in EDGE_VALUES[param.type]:
+                try:
+                    target.set({name: value})
+                except NodeError as err:
+                    assert 'rejected' in str(err), err
+                    continue
+                target.reset()
+                played = player.play(seq, alive=target.alive, window=1)
+                assert target.alive(), f'{name} = {value}: the node died'
+                assert len(played.trajectory) + played.n_missing == len(seq), (name, value)
+                target.set({name: defaults[name]})
+    finally:
+        target.set(defaults)
+        target.reset()

@@ -47,5 +47,15 @@ class RkoLio:
         self.last_pose = self.lio.pose()
 
 
+MIN_BETA = 1e-6  # a weight of the orientation regulariser above 0 and below this: NaN poses
+
+
+def _check(values: dict) -> str:
+    if 0 < values['min_beta'] < MIN_BETA:
+        return (f'min_beta: {values["min_beta"]:g} makes RKO-LIO\'s poses NaN (it aborts): use '
+                f'at least {MIN_BETA:g}, or 0 or -1 for no regulariser')
+    return ''
+
+
 PIPELINE = Pipeline('rko_lio', 'rko_lio_node', 'rko_lio/odometry', TUNABLES, RkoLio,
-                    inertial=True, ranges=('min_range', 'max_range'))
+                    inertial=True, ranges=('min_range', 'max_range'), check=_check)

@@ -56,7 +56,8 @@ class Inertial(Protocol):
 class Pipeline:
     """``build(values)`` makes a fresh pipeline (an empty map) from every tunable's value;
     ``node`` and ``odom_topic`` are the bundled ROS node's that runs it; ``ranges``: a
-    (min, max) pair of tunables to keep ordered."""
+    (min, max) pair of tunables to keep ordered; ``check``: why a set of values (every
+    tunable's) would break the pipeline, or '' (what its bounds cannot say)."""
 
     name: str
     node: str
@@ -65,16 +66,18 @@ class Pipeline:
     build: Callable[[dict], LidarOdometry | Inertial]
     inertial: bool = False
     ranges: tuple[str, str] | None = ('data.min_range', 'data.max_range')
+    check: Callable[[Mapping[str, Any]], str] = lambda values: ''
 
     def defaults(self) -> dict[str, Any]:
         return {name: spec.default for name, spec in self.tunables.items()}
 
-    def out_of_order(self, values: Mapping[str, Any]) -> str:
-        """Why ``values`` (every tunable's) break the ``ranges`` pair's order, or ''."""
+    def refusal(self, values: Mapping[str, Any]) -> str:
+        """Why ``values`` (every tunable's) cannot be set: the ``ranges`` pair out of order,
+        or ``check``'s reason; '' when they can."""
         low, high = self.ranges or (None, None)
         if low is not None and values[low] >= values[high]:
             return f'{low} must be below {high}'
-        return ''
+        return self.check(values)
 
 
 def sectioned_config(config: Any, values: dict) -> Any:

@@ -45,7 +45,7 @@ class InProcessTarget:
             reason for name in values if name in tunables
             if (reason := _type_refusal(name, new[name], tunables[name].default)
                 or tunables[name].refusal(name, new[name]))]
-        reasons += [reason] if not reasons and (reason := self.pipeline.out_of_order(new)) else []
+        reasons += [reason] if not reasons and (reason := self.pipeline.refusal(new)) else []
         if reasons:
             raise NodeError(f'{self.name} rejected {dict(values)}: {reasons[0]}')
         self.values = new
@@ -99,7 +99,8 @@ class InProcessTarget:
             else:
                 self.odometry.register_frame(pointcloud.xyz(cloud), point_s)
             pose = np.array(self.odometry.last_pose, dtype=np.float64)
-        except RuntimeError:  # the native pipeline's: the trial FAILs as diverged
+        except Exception:  # noqa: BLE001 - the pipeline's own (RKO-LIO's RegistrationError is
+            # no RuntimeError): a NaN pose, as the node answers, and the trial FAILs diverged
             pose = np.full((4, 4), np.nan)
         self.times.append(time.perf_counter() - start)
         self.stamps.append(stamp)

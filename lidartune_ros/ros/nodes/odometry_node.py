@@ -105,7 +105,7 @@ class OdometryNode(Node):
         for param in params:
             if param.name in self._tunables:
                 values[param.name] = param.value
-        reason = self.pipeline.out_of_order(values)
+        reason = self.pipeline.refusal(values)
         return SetParametersResult(successful=not reason, reason=reason)
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response):
@@ -146,8 +146,9 @@ class OdometryNode(Node):
         try:
             register()
             pose = self._odometry.last_pose
-        except RuntimeError as err:  # the native pipeline's: a NaN pose fails the trial
-            self.get_logger().error(f'pipeline error: {err}')
+        except Exception as err:  # noqa: BLE001 - the pipeline's own (RKO-LIO's RegistrationError
+            # is no RuntimeError): a NaN pose, which fails the trial with this reason
+            self.get_logger().error(f'pipeline error: {type(err).__name__}: {err}')
             pose = np.full((4, 4), np.nan)
         child = self.get_parameter('base_frame').value or msg.header.frame_id
         self._odom_pub.publish(to_odometry_msg(
