@@ -30,7 +30,7 @@ def main() -> None:
                    test_fuzz.test_each_config_key_alone_raises_only_config_errors,
                    test_fuzz.test_pointcloud_decoding_raises_only_our_errors,
                    commands.test_simulate, commands.test_import_kitti, commands.test_augment,
-                   commands.test_evaluate, commands.test_report):
+                   commands.test_evaluate, commands.test_report, commands.test_tune):
         try:
             target()
         except Exception:  # noqa: BLE001 - hypothesis re-raises the shrunk failing input

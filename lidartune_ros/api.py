@@ -6,6 +6,7 @@
 """
 
 import logging
+import shutil
 import signal
 import threading
 from collections.abc import Iterator
@@ -14,7 +15,7 @@ from pathlib import Path
 
 from lidartune_ros.config import TunerConfig, load_config
 from lidartune_ros.errors import ConfigError, StudyError
-from lidartune_ros.outdir import locked, output_dir
+from lidartune_ros.outdir import LOCK, locked, output_dir
 from lidartune_ros.pipelines import pipeline_for
 from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.ports import PlayerPort, TargetPort
@@ -43,8 +44,20 @@ def tune(run: TunerConfig, target: TargetPort | None = None, player: PlayerPort 
     if resume not in RESUME:
         raise ConfigError(f'resume: must be one of {", ".join(RESUME)}, got {resume!r}')
     out = Path(out).resolve()
+    created = not out.exists()
     output_dir(out)
     storage = run.study.storage or sqlite_url(out / 'study.db')
+    try:
+        return _tune(run, target, player, control, out, storage, resume, pool_worker)
+    except BaseException:
+        if created:  # refused before it wrote anything: no folder left behind
+            _remove_if_unused(out)
+        raise
+
+
+def _tune(run: TunerConfig, target: TargetPort | None, player: PlayerPort | None,
+          control: Control | None, out: Path, storage: str, resume: str,
+          pool_worker: bool) -> StudyResult:
     with ExitStack() as stack:
         if not pool_worker:  # a pool's workers share the --out of the tune that started them
             stack.enter_context(locked(out))
@@ -123,6 +136,18 @@ def _on_sigterm(handler) -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _remove_if_unused(out: Path) -> None:
+    """``out`` removed when it holds nothing but the lock, decoded scans (``cache/``, made
+    again when needed) and empty folders: a log the error names stays, and so does ``out``."""
+    shutil.rmtree(out / 'cache', ignore_errors=True)
+    for path in sorted(out.rglob('*'), reverse=True):
+        if path.is_dir() and not any(path.iterdir()):
+            path.rmdir()
+    if [p.name for p in out.iterdir()] in ([], [LOCK]):
+        (out / LOCK).unlink(missing_ok=True)
+        out.rmdir()
 
 
 def _ports(run: TunerConfig, out: Path):

@@ -41,15 +41,21 @@ def sqlite_url(path: Path) -> str:
     return URL.create('sqlite', database=str(path)).render_as_string()
 
 
+def storage_file(url: str) -> Path | None:
+    """The file a SQLite or journal ``url`` keeps its study in (the URL's quoting undone),
+    or None (a database server, SQLite in memory)."""
+    if url.startswith('journal:///'):
+        return Path(url[len('journal:///'):])
+    parsed = _parsed(url) if url.startswith('sqlite') else None
+    if parsed is None or parsed.database in (None, '', ':memory:'):
+        return None
+    return Path(parsed.database)
+
+
 def _missing_file(url: str) -> str:
     """The file a SQLite or journal ``url`` names when it does not exist, else ''."""
-    if url.startswith('journal:///'):
-        path = url[len('journal:///'):]
-    elif url.startswith('sqlite') and (parsed := _parsed(url)) is not None:
-        path = parsed.database or ''
-    else:
-        return ''
-    return path if path and path != ':memory:' and not Path(path).is_file() else ''
+    path = storage_file(url)
+    return str(path) if path is not None and not path.is_file() else ''
 
 
 def mask_url(url: str) -> str:

@@ -15,6 +15,7 @@ from collections import Counter
 from functools import cache
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -146,4 +147,47 @@ def test_evaluate(case):
 @FUZZ
 @given(argvs('report'))
 def test_report(case):
+    _runs_cleanly(*case)
+
+
+@cache
+def tune_config() -> Path:
+    """An in-process study of one trial on ``inputs()``'s bag: a valid start for tune's flags."""
+    import yaml
+    path = inputs()['dir'] / 'tune.yaml'
+    path.write_text(yaml.safe_dump({
+        'study': {'name': 'fuzz', 'n_trials': 1, 'sampler': {'type': 'random'}},
+        'target': {'mode': 'inprocess', 'pipeline': 'kiss'},
+        'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}},
+        'fixed': {'registration.max_num_threads': 1},
+        'data': {'train': [str(inputs()['bag'])]}, 'objective': {'metric': 'rpe'}}))
+    return path
+
+
+TUNE_FLAGS = {'--n-trials': st.sampled_from(['0', '-1', '1', '2', 'x', '']),
+              '--timeout-min': st.sampled_from(['0', '-1', 'nan', 'inf', '0.01', 'x']),
+              '--storage': st.sampled_from(['', 'bogus://', 'sqlite:///', 'journal:///',
+                                            'postgresql://u:pw@127.0.0.1:9/x', *ODD_NAMES]),
+              '--study': st.sampled_from(['', 's', *ODD_NAMES]),
+              '--workers': st.sampled_from(['0', '-1', '1', 'x']),
+              '--network': st.sampled_from(['auto', 'loopback', 'inherit', 'lan']),
+              '--new-study': st.none(), '--force-resume': st.none()}
+
+
+@st.composite
+def tune_argvs(draw) -> tuple[list[str], Path]:
+    out = Path(tempfile.mkdtemp(prefix='out_')) / draw(st.sampled_from(['o', *ODD_NAMES]))
+    config = draw(st.sampled_from([str(tune_config()), *(str(inputs()[k]) for k in
+                                                          ('text', 'binary', 'missing'))]))
+    argv = ['tune', config, '--out', str(out)]
+    for flag in draw(st.lists(st.sampled_from(sorted(TUNE_FLAGS)), max_size=4, unique=True)):
+        value = draw(TUNE_FLAGS[flag])
+        argv += [flag] if value is None else [flag, value]
+    return argv, out
+
+
+@pytest.mark.slow  # a study of one trial per input
+@FUZZ
+@given(tune_argvs())
+def test_tune(case):
     _runs_cleanly(*case)

@@ -23,7 +23,7 @@ import optuna
 from optuna.storages import BaseStorage
 
 from lidartune_ros.guard import die_with_parent
-from lidartune_ros.storage_url import HEARTBEAT_S, driver_url, scrub
+from lidartune_ros.storage_url import HEARTBEAT_S, driver_url, scrub, storage_file
 from lidartune_ros.tuning.stop_rules import INTERRUPTED
 
 LOG = logging.getLogger('lidartune')
@@ -45,9 +45,9 @@ class TrialGate:
         if url.startswith('postgresql'):
             import sqlalchemy
             self._engine = sqlalchemy.create_engine(driver_url(url), pool_pre_ping=True)
-        for scheme in FILE_SCHEMES:  # a lock file beside the storage's file
-            if url.startswith(scheme):
-                self._path = Path(url[len(scheme):] + '.gate')  # not .lock: the journal's own
+        file = storage_file(url)  # a lock file beside the storage's file
+        if file is not None:
+            self._path = file.with_name(f'{file.name}.gate')  # not .lock: the journal's own
 
     @contextmanager
     def __call__(self) -> Iterator[None]:
