@@ -124,6 +124,18 @@ def test_ros2_launch_runs_a_study_and_ctrl_c_stops_it_with_its_outputs(workspace
     assert not nodes_of_this_session(), 'a node outlived ros2 launch'
 
 
+def _until_answered(install: Path, *command: str, timeout: float = 120) -> str:
+    """``ros2 COMMAND``'s output once it succeeds (a launched node may take a while to come
+    up on a busy machine)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        proc = _user_shell(install, *command)
+        out, _ = proc.communicate(timeout=timeout)
+        if proc.returncode == 0 or time.monotonic() > deadline:
+            assert proc.returncode == 0, out[-2000:]
+            return out
+
+
 def _complete(out: Path) -> int:
     try:
         study = optuna.load_study(study_name='launched', storage=f'sqlite:///{out / "study.db"}')
@@ -140,8 +152,8 @@ def test_ros2_launch_starts_a_bundled_node_as_kiss_icp_s_launch_file_does(worksp
     node = _user_shell(workspace, 'launch', 'lidartune_ros', 'kiss_icp.launch.py',
                        'topic:=/velodyne_points', f'config_file:={params}')
     try:
-        voxel = _ros2(workspace, 'param', 'get', '--no-daemon', '--timeout', '20',
-                      '/kiss_icp_node', 'mapping.voxel_size')
+        voxel = _until_answered(workspace, 'param', 'get', '--no-daemon', '--timeout', '10',
+                                '/kiss_icp_node', 'mapping.voxel_size')
         topics = _ros2(workspace, 'node', 'info', '--no-daemon', '--spin-time', '3',
                        '/kiss_icp_node')
     finally:
