@@ -10,6 +10,7 @@ import contextlib
 import io
 import os
 import shutil
+import subprocess
 import tempfile
 from collections import Counter
 from functools import cache
@@ -23,6 +24,8 @@ from lidartune_ros import cli
 from lidartune_ros.data.bag import write_sequence
 from lidartune_ros.data.trajectory import write_tum
 from lidartune_ros.simulate import simulate
+
+from conftest import lidartune
 
 TRIED: Counter = Counter()  # inputs per command, for the benchmark's closing line
 FAILED_AS_EXPECTED: Counter = Counter()
@@ -93,16 +96,23 @@ def argvs(draw, command: str) -> tuple[list[str], Path]:
     return argv, out
 
 
-def _runs_cleanly(argv: list[str], out: Path) -> None:
-    """``lidartune ARGV`` run in an empty working directory: exit 0, or 2 with one error
-    line and nothing left behind, in ``out`` or in the working directory."""
+def _runs_cleanly(argv: list[str], out: Path, own_process: bool = False) -> None:
+    """``lidartune ARGV`` run in an empty working directory (in this process, or in one of
+    its own): exit 0, or 2 with one error line and nothing left behind, in ``out`` or in the
+    working directory."""
     TRIED[argv[0]] += 1
     stderr, here, cwd = io.StringIO(), out.parent / 'cwd', os.getcwd()
     here.mkdir()
     try:
         os.chdir(here)
-        with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
-            code = cli.main(argv)
+        if own_process:  # tune: rclpy's default context is the process's, once
+            run = subprocess.run(lidartune(*argv), capture_output=True, text=True,
+                                 timeout=300, env=os.environ.copy())
+            code = run.returncode
+            stderr.write(run.stderr)
+        else:
+            with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
+                code = cli.main(argv)
     except SystemExit as done:  # argparse: --help, or a usage error
         code = done.code
     finally:
@@ -190,4 +200,4 @@ def tune_argvs(draw) -> tuple[list[str], Path]:
 @FUZZ
 @given(tune_argvs())
 def test_tune(case):
-    _runs_cleanly(*case)
+    _runs_cleanly(*case, own_process=True)
