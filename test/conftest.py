@@ -70,6 +70,21 @@ def test_bag(tmp_path_factory) -> Path:
     return write_sequence(tmp_path_factory.mktemp('bags') / 'small_test', seq)
 
 
+POSTGRES = 'postgresql://postgres@127.0.0.1:5432/test'  # the README's form
+
+
+def postgres_or_skip() -> str:
+    """The README's PostgreSQL URL, or a skip when no server answers there."""
+    import sqlalchemy
+
+    from lidartune_ros.storage_url import driver_url
+    try:
+        with sqlalchemy.create_engine(driver_url(POSTGRES)).connect():
+            return POSTGRES
+    except Exception as err:  # noqa: BLE001
+        pytest.skip(f'no PostgreSQL on 127.0.0.1:5432 ({type(err).__name__}); .ci/run starts it')
+
+
 def wait_for(predicate, timeout: float = 20.0, every: float = 0.1) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

@@ -10,11 +10,9 @@ import pytest
 
 from lidartune_ros.ros.environment import ros_environment
 from lidartune_ros.ros.target import NodeProcess
-from lidartune_ros.storage_url import STORAGE_ENV, driver_url, mask_url, scrub
+from lidartune_ros.storage_url import STORAGE_ENV, mask_url, scrub
 
-from conftest import cli, descendants, wait_for
-
-POSTGRES = 'postgresql://postgres@127.0.0.1:5432/test'  # the README's form
+from conftest import cli, descendants, postgres_or_skip, wait_for
 
 
 @pytest.mark.parametrize('url, shown, secret', [
@@ -42,18 +40,9 @@ def test_report_with_a_password_of_special_characters_shows_it_masked(tmp_path):
     assert run.stderr.count('\n') == 1 and 'postgres:***@' in run.stderr
 
 
-def _postgres_or_skip() -> str:
-    import sqlalchemy
-    try:
-        with sqlalchemy.create_engine(driver_url(POSTGRES)).connect():
-            return POSTGRES
-    except Exception as err:  # noqa: BLE001
-        pytest.skip(f'no PostgreSQL on 127.0.0.1:5432 ({type(err).__name__}); .ci/run starts it')
-
-
 @pytest.mark.parametrize('kind', ['postgresql', 'journal'])
 def test_report_opens_the_storage_forms_tune_takes(tmp_path, kind, monkeypatch):
-    url = _postgres_or_skip() if kind == 'postgresql' else \
+    url = postgres_or_skip() if kind == 'postgresql' else \
         f'journal:///{tmp_path / "study.journal"}'
     name = f'report_{uuid.uuid4().hex[:8]}'
     from lidartune_ros.storage_url import make_storage

@@ -13,25 +13,15 @@ import yaml
 from lidartune_ros.ros.environment import ros_environment
 from lidartune_ros.storage_url import driver_url, mask_url
 
-from conftest import NODE_COMMAND, sigkill_leaves_nothing, wait_for
+from conftest import NODE_COMMAND, postgres_or_skip, sigkill_leaves_nothing, wait_for
 
-POSTGRES = 'postgresql://postgres@127.0.0.1:5432/test'  # the README's form
 COMPLETE, FAIL = optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL
-
-
-def _postgres_or_skip() -> str:
-    import sqlalchemy
-    try:
-        with sqlalchemy.create_engine(driver_url(POSTGRES)).connect():
-            return POSTGRES
-    except Exception as err:  # noqa: BLE001
-        pytest.skip(f'no PostgreSQL on 127.0.0.1:5432 ({type(err).__name__}); .ci/run starts it')
 
 
 @pytest.fixture(params=['sqlite', 'postgresql'])
 def storage(request, tmp_path):
     if request.param == 'postgresql':
-        return _postgres_or_skip()
+        return postgres_or_skip()
     return f'sqlite:///{tmp_path / "shared.db"}'
 
 
@@ -87,7 +77,7 @@ def test_three_workers_share_one_study_exactly(tmp_path, small_bag, storage):
 
 @pytest.mark.slow
 def test_worker_killed_mid_trial_is_failed_stale_and_retried(tmp_path, small_bag):
-    storage = _postgres_or_skip()
+    storage = postgres_or_skip()
     config, out = _config(tmp_path, small_bag, 14, 2), tmp_path / 'out'
     proc = _tune(config, out, storage)
     try:

@@ -40,7 +40,8 @@ TF_TOPICS = {'/tf': False, '/tf_static': True}  # topic: is static
 def _open(path: Path) -> AnyReader:
     if not path.exists():
         raise SequenceError(f'{path}: no such bag')
-    check_sqlite(path)
+    for db in path.glob('*.db3') if path.is_dir() else [path] * (path.suffix == '.db3'):
+        sqlite_path_ok(db)  # a path rosbags cannot open a SQLite bag under
     try:
         reader = AnyReader([path], default_typestore=TYPESTORE)
         reader.open()
@@ -96,11 +97,15 @@ def read_sequence(path: Path | str, cloud_topic: str = '/points',
     """
     path = Path(path)
     name = name or path.name
+    file = None if cache is None or not path.exists() else \
+        cache / f'{name}-{_bag_key(path, cloud_topic)}.points'
+    cached = file is not None and file.with_suffix('.json').is_file()
+    if not cached and path.exists():  # once, before the scans are decoded (a change of the
+        check_sqlite(path)  # bag's files makes its cache anew), not at every resume
     reader = _open(path)
     try:
         conns = _connections(reader, path, cloud_topic, [CLOUD_TYPE])
-        file = None if cache is None else cache / f'{name}-{_bag_key(path, cloud_topic)}.points'
-        if file is not None and file.with_suffix('.json').is_file():
+        if cached:
             clouds = CloudFile(file)
             stamps_ns, frame_id = clouds.stamps_ns, clouds.frame_id
         else:

@@ -68,7 +68,6 @@ class OdometryNode(Node):
         if not isinstance(pipeline, Pipeline):
             pipeline = pipeline(self)
         self.pipeline = pipeline
-        self._tunables = pipeline.tunables
         for param, spec in pipeline.tunables.items():
             self.declare_parameter(param, spec.default, descriptor(param, spec))
         for param, default in FRAMES.items():
@@ -95,7 +94,7 @@ class OdometryNode(Node):
             self.create_timer(self._gate.wait_s / 4, self._on_gate_timer)
 
     def _values(self) -> dict:
-        return {name: self.get_parameter(name).value for name in self._tunables}
+        return {name: self.get_parameter(name).value for name in self.pipeline.tunables}
 
     def _build(self) -> LidarOdometry | Inertial:
         return self.pipeline.build(self._values())
@@ -103,7 +102,7 @@ class OdometryNode(Node):
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
         values = self._values()
         for param in params:
-            if param.name in self._tunables:
+            if param.name in self.pipeline.tunables:
                 values[param.name] = param.value
         reason = self.pipeline.refusal(values)
         return SetParametersResult(successful=not reason, reason=reason)
