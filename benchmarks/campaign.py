@@ -138,7 +138,9 @@ def make_bags(name: str, proto: dict) -> dict[str, Path]:
                 cmd += ['--trajectory', str(_trajectory(spec['trajectory'])),
                         '--start', str(spec.get('start', 0))]
             tmp.parent.mkdir(parents=True, exist_ok=True)
-            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL,
+            # run from the generator's folder: ``-m`` puts the working directory before
+            # PYTHONPATH, and a checkout's own lidartune_ros would be imported instead
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=source,
                            env={**os.environ, 'PYTHONPATH': str(source)})
             tmp.rename(bag)
         digest = bag_digest(bag)
