@@ -5,11 +5,12 @@ import importlib
 import json
 import logging
 import sys
+from dataclasses import fields
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from lidartune_ros import __version__
-from lidartune_ros.config import AUGMENT_MODELS, NETWORK_MODES
+from lidartune_ros.config import AUGMENT_MODELS, NETWORK_MODES, AugmentConfig
 from lidartune_ros.errors import LidartuneError, one_line
 
 if TYPE_CHECKING:  # annotations only
@@ -56,16 +57,10 @@ def _import_kitti(args: argparse.Namespace) -> int:
 def _augment(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from lidartune_ros.data.augment import AugmentConfig, augmented_copy
+    from lidartune_ros.data.augment import augmented_copy
     from lidartune_ros.data.bag import read_sequence, write_sequence
     from lidartune_ros.data.ground_truth import GroundTruthSource
-    cfg = AugmentConfig(copies=args.copies, seed=args.seed, range_noise=args.range_noise,
-                        trans_noise=args.trans_noise, rot_noise_deg=args.rot_noise_deg,
-                        reverse_fraction=args.reverse_fraction, dropout=args.dropout,
-                        erase_sectors=args.erase_sectors, keep_every_ring=args.keep_every_ring,
-                        max_range=args.max_range, crop_along_m=args.crop_along_m,
-                        crop_lateral_m=args.crop_lateral_m, imu_noise_scale=args.imu_noise_scale,
-                        model=args.model, smooth_period_s=args.smooth_period_s)
+    cfg = AugmentConfig(**{f.name: getattr(args, f.name) for f in fields(AugmentConfig)})
     seq = read_sequence(args.in_bag, args.cloud_topic, GroundTruthSource(topic=args.gt_topic),
                         carry='all')
     out_dir = Path(args.out_dir)
@@ -234,12 +229,7 @@ def _bundled_node(args: argparse.Namespace) -> int:
     return module.main([f'{args.node_module}_node', *args.ros_args])
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog='lidartune', description=(
-        'Black-box hyper-parameter tuning of ROS 2 LiDAR odometry nodes.'))
-    parser.add_argument('--version', action='version', version=f'lidartune {__version__}')
-    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
-
+def _simulate_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('simulate', help='write a synthetic LiDAR sequence as a rosbag2')
     p.add_argument('out')
     p.add_argument('--sensor', choices=['vlp16', 'hdl64', 'os1-128'], default='vlp16')
@@ -263,6 +253,8 @@ def build_parser() -> argparse.ArgumentParser:
                    default='consumer-mems', help='IMU noise densities (default: consumer-mems)')
     p.set_defaults(func=_simulate)
 
+
+def _import_kitti_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('import-kitti', help='KITTI odometry sequence -> rosbag2')
     p.add_argument('seq_dir')
     p.add_argument('out')
@@ -274,36 +266,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
     p.set_defaults(func=_import_kitti)
 
+
+def _augment_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('augment', help='write augmented copies of a bag')
     p.add_argument('in_bag')
     p.add_argument('out_dir')
-    p.add_argument('--copies', type=int, default=4)
-    p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--range-noise', type=float, default=0.025)
-    p.add_argument('--trans-noise', type=float, default=0.05)
-    p.add_argument('--rot-noise-deg', type=float, default=0.25)
-    p.add_argument('--reverse-fraction', type=float, default=0.5)
-    p.add_argument('--dropout', type=float, default=0.0)
-    p.add_argument('--erase-sectors', type=int, default=0)
-    p.add_argument('--keep-every-ring', type=int, default=1)
-    p.add_argument('--max-range', type=float, default=0.0)
-    p.add_argument('--crop-along-m', type=float, default=0.0,
-                   help='keep points with |x| <= this in the LiDAR frame (default 0: off)')
-    p.add_argument('--crop-lateral-m', type=float, default=0.0,
-                   help='keep points with |y| <= this in the LiDAR frame (default 0: off)')
-    p.add_argument('--imu-noise-scale', type=float, default=0.0,
-                   help='IMU white noise added, x the consumer-MEMS densities (default 0)')
-    p.add_argument('--model', choices=AUGMENT_MODELS, default='paper',
-                   help='paper: a rigid jitter per frame; smooth: a smooth perturbation '
-                        'applied at each point\'s time; domain: another sensor per copy; '
-                        'degenerate: a corridor or an open road cropped out of the scene')
-    p.add_argument('--smooth-period-s', type=float, default=1.0,
-                   help='smooth: knot spacing of the perturbation [s] (default 1)')
+    for knob in fields(AugmentConfig):  # the config's knobs, its defaults and help
+        p.add_argument('--' + knob.name.replace('_', '-'), type=type(knob.default),
+                       default=knob.default, help=f'{knob.metadata["help"]} (default: '
+                       f'{knob.default})', **({'choices': AUGMENT_MODELS}
+                                              if knob.name == 'model' else {}))
     p.add_argument('--cloud-topic', default='/points')
     p.add_argument('--gt-topic', default='/ground_truth')
     p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
     p.set_defaults(func=_augment)
 
+
+def _evaluate_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('evaluate', help='score an estimated trajectory against ground truth')
     p.add_argument('--gt', required=True)
     p.add_argument('--est', required=True)
@@ -325,6 +304,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--delta-unit', choices=['frames', 'm'], default='frames')
     p.set_defaults(func=_evaluate)
 
+
+def _tune_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('tune', help='tune an odometry node (see README: config)')
     p.add_argument('config', nargs='?')
     p.add_argument('--auto', action='store_true',
@@ -361,12 +342,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--worker-of-pool', action='store_true', help=argparse.SUPPRESS)
     p.set_defaults(func=_tune)
 
+
+def _report_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('report', help='write the report of a study in OUT_DIR')
     p.add_argument('out_dir')
     p.add_argument('--storage')
     p.add_argument('--study', help='study name (default: from OUT_DIR/summary.json)')
     p.set_defaults(func=_report)
 
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='lidartune', description=(
+        'Black-box hyper-parameter tuning of ROS 2 LiDAR odometry nodes.'))
+    parser.add_argument('--version', action='version', version=f'lidartune {__version__}')
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+    _simulate_parser(sub)
+    _import_kitti_parser(sub)
+    _augment_parser(sub)
+    _evaluate_parser(sub)
+    _tune_parser(sub)
+    _report_parser(sub)
     for command, (module, what) in BUNDLED_NODES.items():
         p = sub.add_parser(command, help=f'run the bundled {what} odometry node')
         p.set_defaults(func=_bundled_node, node_module=module)

@@ -59,26 +59,38 @@ NETWORK_MODES = ('auto', 'loopback', 'inherit')
 AUGMENT_MODELS = ('paper', 'smooth', 'domain', 'degenerate')
 
 
+def _knob(default: Any, help: str) -> Any:
+    """A dataclass field with the help text of its ``lidartune augment`` flag."""
+    return field(default=default, metadata={'help': help})
+
+
 @dataclass(frozen=True)
 class AugmentConfig:
-    """Augmentation knobs; defaults are the paper's, extras off."""
+    """Augmentation knobs; defaults are the paper's, extras off. Each is also a flag of
+    ``lidartune augment`` (``range_noise``: ``--range-noise``)."""
 
-    copies: int = 4
-    seed: int = 0
-    range_noise: float = 0.025       # m, sigma along the ray
-    trans_noise: float = 0.05        # m, sigma of the per-frame translation norm
-    rot_noise_deg: float = 0.25      # deg, sigma of the per-frame rotation angle
-    reverse_fraction: float = 0.5    # share of copies replayed backwards
-    dropout: float = 0.0             # fraction of points removed at random
-    erase_sectors: int = 0           # azimuth sectors erased per frame
-    erase_sector_deg: float = 30.0
-    keep_every_ring: int = 1         # beam decimation: keep ring % k == 0
-    max_range: float = 0.0           # range cap in m, 0 = off
-    crop_along_m: float = 0.0        # keep |x| <= this in the LiDAR frame (x forward), 0 = off
-    crop_lateral_m: float = 0.0      # keep |y| <= this in the LiDAR frame, 0 = off
-    imu_noise_scale: float = 0.0     # IMU white noise added, x the consumer MEMS densities
-    model: str = 'paper'             # paper | smooth | domain | degenerate (data.augment)
-    smooth_period_s: float = 1.0     # smooth: knot spacing of the perturbation trajectory
+    copies: int = _knob(4, 'augmented copies of each bag')
+    seed: int = _knob(0, 'seed of the copies\' noise')
+    range_noise: float = _knob(0.025, 'm, sigma of the noise along each ray')
+    trans_noise: float = _knob(0.05, 'm, sigma of the per-frame translation norm')
+    rot_noise_deg: float = _knob(0.25, 'deg, sigma of the per-frame rotation angle')
+    reverse_fraction: float = _knob(0.5, 'share of the copies replayed backwards')
+    dropout: float = _knob(0.0, 'fraction of the points removed at random')
+    erase_sectors: int = _knob(0, 'azimuth sectors erased per frame')
+    erase_sector_deg: float = _knob(30.0, 'deg, width of an erased sector')
+    keep_every_ring: int = _knob(1, 'beam decimation: keep the rings with ring %% k == 0')
+    max_range: float = _knob(0.0, 'm, range cap, 0 = off')
+    crop_along_m: float = _knob(0.0, 'keep points with |x| <= this in the LiDAR frame '
+                                     '(x forward), 0 = off')
+    crop_lateral_m: float = _knob(0.0, 'keep points with |y| <= this in the LiDAR frame, '
+                                       '0 = off')
+    imu_noise_scale: float = _knob(0.0, 'IMU white noise added, x the consumer-MEMS '
+                                        'densities')
+    model: str = _knob('paper', 'paper: a rigid jitter per frame; smooth: a smooth '
+                                'perturbation applied at each point\'s time; domain: another '
+                                'sensor per copy; degenerate: a corridor or an open road '
+                                'cropped out of the scene')
+    smooth_period_s: float = _knob(1.0, 'smooth: knot spacing of the perturbation [s]')
 
     def __post_init__(self) -> None:
         if self.model not in AUGMENT_MODELS:

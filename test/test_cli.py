@@ -85,6 +85,21 @@ def test_augment_model_domain_writes_sparser_copies(tmp_path, small_bag, small_s
                         '--smooth-period-s', '0'), 'augmentation.smooth_period_s')
 
 
+def test_augment_has_a_flag_for_every_augmentation_knob():
+    """``augment``'s flags are the config's ``augmentation`` section: same names, defaults."""
+    from dataclasses import fields
+
+    from lidartune_ros.cli import build_parser
+    from lidartune_ros.config import AugmentConfig
+    knobs = fields(AugmentConfig)
+    args = build_parser().parse_args(['augment', 'in', 'out'])
+    assert {k.name: getattr(args, k.name) for k in knobs} == \
+        {k.name: k.default for k in knobs}
+    args = build_parser().parse_args(['augment', 'in', 'out', '--erase-sector-deg', '45',
+                                      '--keep-every-ring', '2', '--model', 'smooth'])
+    assert (args.erase_sector_deg, args.keep_every_ring, args.model) == (45.0, 2, 'smooth')
+
+
 def test_augment_crops_the_scene(tmp_path, small_bag, small_seq):
     """``--crop-lateral-m`` by itself, and the degenerate model's open road (copy 1)."""
     from lidartune_ros.data.bag import read_sequence
