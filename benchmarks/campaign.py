@@ -7,12 +7,12 @@ paper's scale, advanced a budget at a time by the real tuner (``lidartune tune``
     python benchmarks/campaign.py table NAME
 
 ``benchmarks/campaigns/NAME/`` holds the protocol, one Optuna journal per arm (append-only
-text), the bags' SHA-256 digests, the wall time spent per arm and each evaluated arm's
+text), the bags' fingerprints, the wall time spent per arm and each evaluated arm's
 results. Bags are not kept there: every ``advance`` regenerates them (the simulator is seeded)
 with the ``lidartune_ros`` of the protocol's ``generator`` commit (``git archive``, so later
 changes to the simulator leave the campaign's data as it was) into a cache outside the
 repository (``$LIDARTUNE_CAMPAIGN_CACHE``, default ``~/.cache/lidartune/campaigns``), and stops
-before any trial when a bag's bytes differ from its digest.
+before any trial when a bag's sweeps differ from their fingerprints (:func:`bag_fingerprint`).
 
 An arm is one study: train on the protocol's train sequences (with ``copies`` augmented copies
 each), ``trials`` trials, trial 0 the node's defaults (the baseline); an arm's own ``seed`` and
@@ -36,6 +36,7 @@ import tarfile
 import time
 from pathlib import Path
 
+import numpy as np
 import optuna
 import yaml
 
@@ -110,17 +111,50 @@ def generator(commit: str) -> Path:
     return where
 
 
-def bag_digest(bag: Path) -> str:
-    sha = hashlib.sha256()
-    for path in sorted(p for p in bag.rglob('*') if p.is_file()):
-        sha.update(path.relative_to(bag).as_posix().encode())
-        sha.update(path.read_bytes())
-    return sha.hexdigest()
+# A bag's fingerprint: per sweep its stamp, point count and mean point, and a digest of its
+# messages. Compared with a tolerance, not byte for byte: NumPy's float32 sines take each CPU's
+# own SIMD path, so sweeps made on another machine differ in their last bits (up to 0.5 mm at a
+# few hundred points a sweep without AVX2, a few intensities with AVX-512), and the sqlite
+# file's bytes change with the writer's version.
+MEAN_TOLERANCE_M = 1e-3
+
+
+def bag_fingerprint(bag: Path) -> dict:
+    """``sha256`` of the bag's messages (topic, stamp, bytes) and ``sweeps``: [stamp, count,
+    mean x, y, z] of each point cloud."""
+    from rosbags.highlevel import AnyReader
+
+    from lidartune_ros.data.pointcloud import cloud_to_array
+    sha, sweeps = hashlib.sha256(), []
+    with AnyReader([bag]) as reader:
+        for conn, stamp, raw in reader.messages():
+            sha.update(f'{conn.topic} {stamp} '.encode())
+            sha.update(raw)
+            if conn.msgtype == 'sensor_msgs/msg/PointCloud2':
+                points = cloud_to_array(reader.deserialize(raw, conn.msgtype))
+                xyz = np.stack([points[a].astype(np.float64) for a in 'xyz'], axis=1)
+                mean = xyz.mean(axis=0) if len(xyz) else np.zeros(3)
+                sweeps.append([stamp, len(points), *(round(float(m), 5) for m in mean)])
+    return {'sha256': sha.hexdigest(), 'sweeps': sweeps}
+
+
+def fingerprint_change(new: dict, kept: dict) -> str | None:
+    """Where ``new`` differs from ``kept`` beyond another machine's rounding; None if not."""
+    if new['sha256'] == kept['sha256']:
+        return None
+    if len(new['sweeps']) != len(kept['sweeps']):
+        return f'{len(new["sweeps"])} sweeps, not {len(kept["sweeps"])}'
+    for (stamp, count, *mean), (stamp0, count0, *mean0) in zip(new['sweeps'], kept['sweeps']):
+        if stamp != stamp0 or count != count0 or \
+                np.abs(np.subtract(mean, mean0)).max() > MEAN_TOLERANCE_M:
+            return f'sweep at {stamp} ns: {count} points, mean {mean} (kept: {stamp0} ns, ' \
+                f'{count0} points, mean {mean0})'
+    return None
 
 
 def make_bags(name: str, proto: dict) -> dict[str, Path]:
-    """Every sequence's bag, made by the generator commit; refused when its bytes differ
-    from the digest kept in the campaign."""
+    """Every sequence's bag, made by the generator commit; refused when its sweeps differ
+    from the fingerprints kept in the campaign."""
     source = generator(proto['generator']['commit'])
     bags_dir = CACHE / name / 'bags'
     digests_file = _dir(name) / 'digests.json'
@@ -143,14 +177,14 @@ def make_bags(name: str, proto: dict) -> dict[str, Path]:
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=source,
                            env={**os.environ, 'PYTHONPATH': str(source)})
             tmp.rename(bag)
-        digest = bag_digest(bag)
-        if seq in digests and digests[seq] != digest:
+        fingerprint = bag_fingerprint(bag)
+        change = None if seq not in digests else fingerprint_change(fingerprint, digests[seq])
+        if change:
             raise CampaignError(f'sequence {seq}: the regenerated bag {bag} differs from the '
-                                f'campaign\'s digest ({digest[:12]} != {digests[seq][:12]}); '
-                                f'no trial was run')
-        digests[seq] = digest
+                                f'campaign\'s ({change}); no trial was run')
+        digests.setdefault(seq, fingerprint)
         bags[seq] = bag
-    digests_file.write_text(json.dumps(digests, indent=1, sort_keys=True) + '\n')
+    digests_file.write_text(json.dumps(digests, sort_keys=True) + '\n')
     return bags
 
 

@@ -8,6 +8,7 @@ column's, which moves a hit on a prism by at most tilt x its height above or bel
 (3 cm at 1 deg and 1.7 m), along the prism's face where the beam meets it head on.
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,73 +102,18 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
     tangents of the beams' world elevations, (B,) for a level sensor or (C, B), and then
     ``beam_azimuths`` (C, B) their world azimuths.
     """
-    ox, oy, oz = origins[:, 0], origins[:, 1], origins[:, 2]
-    ux, uy = np.cos(azimuths), np.sin(azimuths)
     n_cols = len(origins)
     tan_el = np.broadcast_to(tan_el, (n_cols, np.shape(tan_el)[-1]))
     beam_az = azimuths[:, None] if beam_azimuths is None else beam_azimuths
-    n_beams = tan_el.shape[1]
-    best = np.full((n_cols, n_beams), _INF)
-    value = np.full((n_cols, n_beams), world.ground_intensity)
-    rough = np.full((n_cols, n_beams), world.ground_roughness)
-    facing = np.ones((n_cols, n_beams))  # |horizontal ray . wall normal| (1: a cap)
-    if len(world):
-        col, pid = _facing(world, origins, azimuths)
-        box = world.kind[pid] == BOX
-        args = (ox[col], oy[col], ux[col], uy[col], world.cx[pid], world.cy[pid], world.a[pid])
-        pair_in, pair_out, pair_cos = _circle_spans(*args)
-        if box.any():
-            box_in, box_out, box_cos = _box_spans(*(v[box] for v in args), world.b[pid[box]],
-                                                  world.yaw[pid[box]])
-            pair_in[box], pair_out[box], pair_cos[box] = box_in, box_out, box_cos
-        ahead = (pair_out > 0) & (pair_in < max_range)
-        order = np.lexsort((pair_in[ahead], col[ahead]))  # by column, nearest entry first
-        col, pid, pair_in, pair_out, pair_cos = (v[ahead][order] for v in (
-            col, pid, pair_in, pair_out, pair_cos))
-        rank = np.arange(len(col)) - np.searchsorted(col, col)  # within the column
-        k = int(min(k_nearest, max(1, rank.max() + 1 if len(rank) else 1)))
-        near = rank < k  # the k prisms a column enters first
-        col, rank = col[near], rank[near]
-        f32 = np.float32  # per ray and prism: float32 (um at 100 m) halves the memory traffic
-        s_in = np.full((n_cols, k), _INF, f32)
-        s_out = np.full((n_cols, k), -_INF, f32)
-        wall = np.zeros((n_cols, k))
-        prism = np.zeros((n_cols, k), int)  # an empty slot: prism 0, never entered
-        s_in[col, rank], s_out[col, rank] = pair_in[near], pair_out[near]
-        wall[col, rank], prism[col, rank] = pair_cos[near], pid[near]
-        s_in, s_out = s_in[:, None, :], s_out[:, None, :]
-        zmin = world.zmin[prism][:, None, :].astype(f32)
-        zmax = world.zmax[prism][:, None, :].astype(f32)
-        tau, z0 = tan_el[:, :, None].astype(f32), oz[:, None, None].astype(f32)
-        s0 = np.maximum(s_in, 0.0)
-        with np.errstate(divide='ignore', invalid='ignore'):  # an empty slot: inf x 0
-            z_at = z0 + s0 * tau
-            side = (z_at >= zmin) & (z_at <= zmax)  # where it crosses the roof's
-            cap = (np.where(z_at > zmax, zmax, zmin) - z0) / tau  # or the underside's height
-        hit = np.where(side, s0, cap)
-        # inside the footprint (an empty slot's s_out is -inf; NaN compares False)
-        hit = np.where((hit >= s0) & (hit <= s_out), hit, _INF)
-        first = np.argmin(hit, axis=2)
-        best = np.take_along_axis(hit, first[..., None], 2)[..., 0].astype(np.float64)
-        # a wall hit below the terrain means the ray met the ground first: no return there
-        col, beam = np.nonzero(np.isfinite(best))  # only the rays that hit a prism
-        dist = best[col, beam]
-        buried = oz[col] + dist * tan_el[col, beam] < world.terrain.height(
-            (ox[col] + dist * ux[col]).astype(f32), (oy[col] + dist * uy[col]).astype(f32))
-        best[col[buried], beam[buried]] = _INF
-        met = np.isfinite(best)
-        rows = np.arange(n_cols)[:, None]
-        value = np.where(met, world.intensity[prism][rows, first], value)
-        rough = np.where(met, world.roughness[prism][rows, first], rough)
-        on_side = np.take_along_axis(side, first[..., None], 2)[..., 0]
-        facing = np.where(met & on_side, wall[rows, first], facing)
+    ox, oy, oz = origins.T
+    prisms = _prisms(world, origins, azimuths, tan_el, max_range, k_nearest)
     bx, by = np.cos(beam_az), np.sin(beam_az)  # (C, B) or (C, 1)
-    ground = _ground(world, ox, oy, oz, bx, by, tan_el, max_range, best)
-    on_ground = ground < best
-    distance = np.where(on_ground, ground, best)
+    ground = _ground(world, ox, oy, oz, bx, by, tan_el, max_range, prisms.distance)
+    on_ground = ground < prisms.distance
     cos_el = 1.0 / np.sqrt(1.0 + tan_el ** 2)
     sin_el = np.abs(tan_el) * cos_el
-    cos_inc = np.where(facing < 1.0, facing * cos_el, sin_el)  # a wall, or a roof or underside
+    # a wall, or a roof or underside
+    cos_inc = np.where(prisms.cos_incidence < 1.0, prisms.cos_incidence * cos_el, sin_el)
     row, beam = np.nonzero(on_ground & np.isfinite(ground))
     if len(row):
         d = ground[row, beam]
@@ -177,8 +123,85 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.nda
         along = gx * bx_ + gy * by_  # the ray . the terrain's normal (-gx, -gy, 1)
         cos_inc[row, beam] = np.abs(sin_el[row, beam] * np.sign(tan_el[row, beam])
                                     - cos_el[row, beam] * along) / np.sqrt(1 + gx ** 2 + gy ** 2)
-    return Hits(distance, np.where(on_ground, world.ground_intensity, value),
-                np.where(on_ground, world.ground_roughness, rough), cos_inc)
+    return Hits(np.where(on_ground, ground, prisms.distance),
+                np.where(on_ground, world.ground_intensity, prisms.intensity),
+                np.where(on_ground, world.ground_roughness, prisms.roughness), cos_inc)
+
+
+def _slots(world: World, origins: np.ndarray, azimuths: np.ndarray, max_range: float,
+           k_nearest: int) -> tuple[np.ndarray, ...]:
+    """Per column (C, k): the horizontal entry and exit distances of the ``k`` prisms it
+    enters first (nearest first; an empty slot: +inf, -inf), the |ray . wall normal| where it
+    enters, and the prism's index (0 in an empty slot)."""
+    ox, oy = origins[:, 0], origins[:, 1]
+    ux, uy = np.cos(azimuths), np.sin(azimuths)
+    n_cols = len(origins)
+    col, pid = _facing(world, origins, azimuths)
+    box = world.kind[pid] == BOX
+    args = (ox[col], oy[col], ux[col], uy[col], world.cx[pid], world.cy[pid], world.a[pid])
+    pair_in, pair_out, pair_cos = _circle_spans(*args)
+    if box.any():
+        box_in, box_out, box_cos = _box_spans(*(v[box] for v in args), world.b[pid[box]],
+                                              world.yaw[pid[box]])
+        pair_in[box], pair_out[box], pair_cos[box] = box_in, box_out, box_cos
+    ahead = (pair_out > 0) & (pair_in < max_range)
+    order = np.lexsort((pair_in[ahead], col[ahead]))  # by column, nearest entry first
+    col, pid, pair_in, pair_out, pair_cos = (v[ahead][order] for v in (
+        col, pid, pair_in, pair_out, pair_cos))
+    rank = np.arange(len(col)) - np.searchsorted(col, col)  # within the column
+    k = int(min(k_nearest, max(1, rank.max() + 1 if len(rank) else 1)))
+    near = rank < k  # the k prisms a column enters first
+    col, rank = col[near], rank[near]
+    f32 = np.float32  # per ray and prism: float32 (um at 100 m) halves the memory traffic
+    s_in = np.full((n_cols, k), _INF, f32)
+    s_out = np.full((n_cols, k), -_INF, f32)
+    wall = np.zeros((n_cols, k))
+    prism = np.zeros((n_cols, k), int)
+    s_in[col, rank], s_out[col, rank] = pair_in[near], pair_out[near]
+    wall[col, rank], prism[col, rank] = pair_cos[near], pid[near]
+    return s_in, s_out, wall, prism
+
+
+def _prisms(world: World, origins: np.ndarray, azimuths: np.ndarray, tan_el: np.ndarray,
+            max_range: float, k_nearest: int) -> Hits:
+    """What each ray (C, B) meets of the prisms, the ground not yet looked at: the ground's
+    intensity and roughness where it meets none, and in ``cos_incidence`` the |horizontal ray
+    . wall normal| (1: a roof or an underside)."""
+    shape = tan_el.shape
+    hits = Hits(np.full(shape, _INF), np.full(shape, world.ground_intensity),
+                np.full(shape, world.ground_roughness), np.ones(shape))
+    if not len(world):
+        return hits
+    f32 = np.float32
+    ox, oy, oz = origins.T
+    s_in, s_out, wall, prism = _slots(world, origins, azimuths, max_range, k_nearest)
+    s_in, s_out = s_in[:, None, :], s_out[:, None, :]
+    zmin = world.zmin[prism][:, None, :].astype(f32)
+    zmax = world.zmax[prism][:, None, :].astype(f32)
+    tau, z0 = tan_el[:, :, None].astype(f32), oz[:, None, None].astype(f32)
+    s0 = np.maximum(s_in, 0.0)
+    with np.errstate(divide='ignore', invalid='ignore'):  # an empty slot: inf x 0
+        z_at = z0 + s0 * tau
+        side = (z_at >= zmin) & (z_at <= zmax)  # where it crosses the roof's
+        cap = (np.where(z_at > zmax, zmax, zmin) - z0) / tau  # or the underside's height
+    hit = np.where(side, s0, cap)
+    # inside the footprint (an empty slot's s_out is -inf; NaN compares False)
+    hit = np.where((hit >= s0) & (hit <= s_out), hit, _INF)
+    first = np.argmin(hit, axis=2)
+    best = np.take_along_axis(hit, first[..., None], 2)[..., 0].astype(np.float64)
+    # a wall hit below the terrain means the ray met the ground first: no return there
+    col, beam = np.nonzero(np.isfinite(best))  # only the rays that hit a prism
+    dist = best[col, beam]
+    ux, uy = np.cos(azimuths), np.sin(azimuths)
+    buried = oz[col] + dist * tan_el[col, beam] < world.terrain.height(
+        (ox[col] + dist * ux[col]).astype(f32), (oy[col] + dist * uy[col]).astype(f32))
+    best[col[buried], beam[buried]] = _INF
+    met = np.isfinite(best)
+    rows = np.arange(len(origins))[:, None]
+    on_side = np.take_along_axis(side, first[..., None], 2)[..., 0]
+    return Hits(best, np.where(met, world.intensity[prism][rows, first], hits.intensity),
+                np.where(met, world.roughness[prism][rows, first], hits.roughness),
+                np.where(met & on_side, wall[rows, first], hits.cos_incidence))
 
 
 def _pick(mask: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -194,10 +217,9 @@ def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
     ``uy`` its horizontal direction, (C, B) or (C, 1) (a level sensor's column). Rays whose
     bracket starts past ``limit`` (C, B) (a prism met first) are not solved: inf.
 
-    The terrain stays within +-A of its plane, which brackets the first crossing; the bracket
-    is sampled, narrowed by bisection, then closed by Illinois (regula falsi) steps. The wave
-    phases are linear in the horizontal distance along a ray: they are set up once per ray,
-    not per step.
+    The terrain stays within +-A of its plane, which brackets the first crossing
+    (:func:`_first_crossing`). The wave phases are linear in the horizontal distance along a
+    ray: they are set up once per ray, not per step.
     """
     terrain = world.terrain
     f32 = np.float32  # plenty for the ground (mm at km) and twice as fast in the sines below
@@ -239,6 +261,18 @@ def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
             c -= wave
         return c
 
+    root, found = _first_crossing(clearance, near, far, samples, bisections, illinois)
+    out[rays] = np.where(found > 0, root, _INF)
+    return out
+
+
+def _first_crossing(clearance: Callable[[np.ndarray], np.ndarray], near: np.ndarray,
+                    far: np.ndarray, samples: int, bisections: int,
+                    illinois: int) -> tuple[np.ndarray, np.ndarray]:
+    """The first distance in [near, far] where ``clearance`` (> 0 above the terrain) drops
+    to 0, and 1.0 where one was found (0.0: none): the bracket sampled, narrowed by
+    bisection, then closed by Illinois (regula falsi) steps."""
+    f32 = np.float32
     lo = hi = near
     c_lo = c_hi = clearance(near)
     found = np.zeros(near.shape, f32)  # 1.0 once the bracket [lo, hi] holds the crossing
@@ -271,5 +305,4 @@ def _ground(world: World, ox, oy, oz, ux, uy, tan_el, max_range: float,
             lo, c_lo = _pick(under, lo, root), _pick(under, c_lo, c)
             hi, c_hi = _pick(under, root, hi), _pick(under, c, c_hi)
         root = secant()
-    out[rays] = np.where(found > 0, root, _INF)
-    return out
+    return root, found
