@@ -19,6 +19,7 @@ setup(
     name=PACKAGE,
     version=_version(),
     packages=find_packages(exclude=['test', 'test.*']),
+    package_data={PACKAGE: ['report/templates/*.html']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
@@ -31,6 +32,7 @@ setup(
     install_requires=[
         'numpy>=1.24',
         'pyyaml>=6',
+        'jinja2>=3.1',
         'optuna>=4',
         'rosbags>=0.11,<0.12',
         'evo>=1.30',

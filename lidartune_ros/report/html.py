@@ -8,13 +8,13 @@ comes from the study (its attributes hold metric, unit and the final evaluation)
 can be rewritten from the storage alone.
 """
 
-import html
 import json
 import warnings
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
+import jinja2
 import matplotlib
 
 matplotlib.use('Agg')
@@ -35,6 +35,9 @@ from lidartune_ros.report.outputs import (  # noqa: E402
 from lidartune_ros.study_attrs import DEFINITION, SUMMARY  # noqa: E402
 
 COMPLETE = optuna.trial.TrialState.COMPLETE
+_TEMPLATES = jinja2.Environment(loader=jinja2.PackageLoader('lidartune_ros.report'),
+                                autoescape=True, keep_trailing_newline=True,
+                                undefined=jinja2.StrictUndefined)
 Figure = tuple[str, str]  # the PNG's file name, what its axes show
 
 
@@ -233,12 +236,12 @@ def _pareto(study: optuna.Study, label: str, folder: Path) -> Figure | None:
     return _save(fig, folder / 'pareto.png')
 
 
-def _parameter_table(study: optuna.Study) -> str:
+def _parameter_table(study: optuna.Study) -> dict | None:
     """Baseline (trial 0, the node's own values) and best values side by side."""
     base = next((t for t in study.trials if t.user_attrs.get('baseline')), None)
     best = best_trial(study)
     if base is None and best is None:
-        return ''
+        return None
     fixed = study.user_attrs.get(DEFINITION, {}).get('fixed', {})
     names = sorted({*(base.params if base else {}), *(best.params if best else {})})
 
@@ -248,10 +251,7 @@ def _parameter_table(study: optuna.Study) -> str:
             f'best (trial {best.number})' if best else 'best')
     rows = [(n, cell(base, n), cell(best, n), '' if cell(base, n) == cell(best, n) else 'changed')
             for n in names] + [(n, v, v, 'fixed') for n, v in sorted(fixed.items())]
-    return ('<table class="params"><tr><th>parameter</th>'
-            + ''.join(f'<th>{html.escape(h)}</th>' for h in head) + '<th></th></tr>'
-            + ''.join('<tr>' + ''.join(f'<td>{html.escape(_shown(c))}</td>' for c in row)
-                      + '</tr>' for row in rows) + '</table>')
+    return {'head': head, 'rows': [[_shown(c) for c in row] for row in rows]}
 
 
 def _shown(value: Any) -> str:
@@ -266,14 +266,9 @@ def _summary(out: Path, study: optuna.Study) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
-def write_report(out: Path, study: optuna.Study) -> Path:
-    """Write ``out/report.html`` and its PNGs from the study (and its trajectories in out)."""
-    summary = _summary(out, study)
-    attrs = study.user_attrs
-    metric = attrs.get('metric') or (summary or {}).get('metric', 'objective')
-    unit = attrs.get('unit') or (summary or {}).get('unit', '')
-    label = f'{metric} [{unit}]' if unit else metric
-    rows = summary['rows'] if summary else []
+def _figures(out: Path, study: optuna.Study, metric: str, label: str,
+             rows: list) -> list[tuple]:
+    """(title, PNG name, what its axes show) of every figure the study has data for."""
     folder = out / 'report'
     folder.mkdir(exist_ok=True)
     images = [('Optimisation history', _history(study, label, folder)),
@@ -286,52 +281,35 @@ def write_report(out: Path, study: optuna.Study) -> Path:
                for row in rows]
     if metric == 'kitti':
         images.append(('KITTI error vs segment length',
-                       _segment_errors(out, rows, attrs.get('lengths', []), folder)))
+                       _segment_errors(out, rows, study.user_attrs.get('lengths', []), folder)))
     images.append(('Pareto front', _pareto(study, label, folder)))
-    states = Counter(t.state.name for t in study.trials)
+    return [(title, *figure) for title, figure in images if figure]
+
+
+def write_report(out: Path, study: optuna.Study) -> Path:
+    """Write ``out/report.html`` and its PNGs from the study (and its trajectories in out)."""
+    summary = _summary(out, study)
+    attrs = study.user_attrs
+    metric = attrs.get('metric') or (summary or {}).get('metric', 'objective')
+    unit = attrs.get('unit') or (summary or {}).get('unit', '')
+    label = f'{metric} [{unit}]' if unit else metric
+    rows = summary['rows'] if summary else []
     reasons = Counter(t.user_attrs.get('fail_reason', 'pruned' if t.state.name == 'PRUNED'
                                        else '') for t in study.trials
                       if t.state.name in ('FAIL', 'PRUNED'))
-    parts = [f'<h1>lidartune study {html.escape(study.study_name)}</h1>',
-             f'<p>Objective: {html.escape(label)}, lower is better. Trials: '
-             + ', '.join(f'{n} {html.escape(k.lower())}' for k, n in states.items()) + '.</p>']
-    if summary is None:
-        parts.append('<p class="note">No final evaluation yet (the study runs, or stopped '
-                     'before one): the figures show the trials so far.</p>')
-    elif not summary.get('evaluated', True):
-        parts.append(f'<p class="note">{html.escape(INTERRUPTED)}</p>')
-    parts += ['<h2>Parameters: baseline and best</h2>', _parameter_table(study)]
+    note = ('No final evaluation yet (the study runs, or stopped before one): the figures '
+            'show the trials so far.' if summary is None else
+            INTERRUPTED if not summary.get('evaluated', True) else None)
+    results = None
     if rows:
-        parts += ['<h2>Baseline vs tuned (Table I/II layout)</h2>',
-                  _results_table(summary_cells([tuple(r) for r in rows], unit))]
-    if summary and summary.get('failures'):
-        parts.append('<h2>Failed runs of the final evaluation</h2><ul>' + ''.join(
-            f'<li>{html.escape(run)}: {html.escape(reason)}</li>'
-            for run, reason in summary['failures'].items()) + '</ul>')
-    if reasons:
-        parts.append('<h2>Pruned and failed trials</h2><ul>' + ''.join(
-            f'<li>{n} x {html.escape(r or "unknown")}</li>' for r, n in reasons.items())
-            + '</ul>')
-    for title, figure in images:
-        if figure:
-            name, axes = figure
-            parts.append(f'<h2>{html.escape(title)}</h2><figure>'
-                         f'<img src="report/{html.escape(name)}" alt="{html.escape(axes)}">'
-                         f'<figcaption>{html.escape(axes)}</figcaption></figure>')
-    page = ('<!DOCTYPE html><html><head><meta charset="utf-8"><title>lidartune report</title>'
-            '<style>body{font-family:sans-serif;max-width:60em;margin:auto}img{max-width:100%}'
-            'table{border-collapse:collapse}td,th{border:1px solid #999;padding:2px 8px}'
-            'figcaption{color:#555;font-size:small}.note{background:#ffd;padding:4px}'
-            '</style></head><body>' + '\n'.join(parts)
-            + '<script>window.onload=()=>{document.body.dataset.imagesOk=[...document.images]'
-            '.every(i=>i.complete&&i.naturalWidth>0)}</script></body></html>\n')
+        head, body, means = summary_cells([tuple(r) for r in rows], unit)
+        results = {'head': head, 'rows': [*body, *means]}
+    page = _TEMPLATES.get_template('report.html').render(
+        study_name=study.study_name, label=label, note=note,
+        states=[(k.lower(), n) for k, n in Counter(t.state.name for t in study.trials).items()],
+        params=_parameter_table(study), results=results,
+        failures=list((summary or {}).get('failures', {}).items()),
+        reasons=list(reasons.items()), figures=_figures(out, study, metric, label, rows))
     path = out / 'report.html'
     write_atomic(path, page)
     return path
-
-
-def _results_table(cells: tuple[list[str], list[list[str]], list[list[str]]]) -> str:
-    head, body, means = cells
-    return ('<table class="results"><tr>' + ''.join(f'<th>{html.escape(c)}</th>' for c in head)
-            + '</tr>' + ''.join('<tr>' + ''.join(f'<td>{html.escape(c)}</td>' for c in row)
-                                + '</tr>' for row in [*body, *means]) + '</table>')
