@@ -266,6 +266,26 @@ def results_dir(name: str, arm: str) -> Path:
     return _dir(name) / 'results' / arm
 
 
+def data_only_changed(name: str, arm: str, config: Path) -> bool:
+    """Whether the arm's study holds another definition only in its bags' digests (which
+    cover every byte of a sweep: see :func:`bag_fingerprint` for why those may differ);
+    raises when anything else of the definition changed."""
+    from lidartune_ros.config import load_config
+    from lidartune_ros.study_attrs import DEFINITION
+    from lidartune_ros.tuning.definition import differences, study_definition
+    study = load(name, arm)
+    stored = {} if study is None else dict(study.user_attrs.get(DEFINITION, {}))
+    if not stored:
+        return False
+    data = {key: stored.pop(key, {}) for key in ('train', 'test')}
+    current = study_definition(load_config(config), [], [])
+    changed = [d for d in differences(stored, current) if d.split('.')[0] not in data]
+    if changed:
+        raise CampaignError(f'{arm}: the study was made with another protocol: '
+                            f'{"; ".join(changed)}')
+    return True
+
+
 def advance(name: str, budget_min: float, workers: int = 1) -> None:
     proto = protocol(name)
     deadline = time.monotonic() + 60.0 * budget_min
@@ -285,6 +305,8 @@ def advance(name: str, budget_min: float, workers: int = 1) -> None:
         cmd = [str(Path(sys.executable).parent / 'lidartune'), 'tune', str(config),
                '--out', str(run_dir), '--storage', f'journal:///{journal(name, arm)}',
                '--timeout-min', f'{max(left, 0.01):.2f}', '--workers', str(workers)]
+        if data_only_changed(name, arm, config):  # the bags checked above, with a tolerance
+            cmd.append('--force-resume')
         print(f'{arm}: {counted(load(name, arm))}/{proto["arms"][arm]["trials"]} trials, '
               f'{left:.0f} min left', flush=True)
         start = time.monotonic()
