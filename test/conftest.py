@@ -5,6 +5,7 @@ import shutil
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -46,10 +47,23 @@ def cli(*args: str, timeout: float = 300, **kwargs) -> subprocess.CompletedProce
                           env=os.environ.copy(), **kwargs)
 
 
+def sparse(seq: Sequence, every: int = 8) -> Sequence:
+    """``seq`` with every ``every``-th point of each sweep (a VLP-16's ~27,000 become
+    ~3,300): KISS-ICP tracks it as well (1.5-1.7 % against 1.6-2.2 % on ``small_seq``), 12x
+    faster at a 0.3 m voxel. For the tests of what carries scans, not of registration."""
+    return replace(seq, clouds=tuple(cloud[::every].copy() for cloud in seq.clouds))
+
+
 @pytest.fixture(scope='session')
-def small_seq() -> Sequence:
-    """30 VLP-16 sweeps through an urban scene (~25 m)."""
+def dense_seq() -> Sequence:
+    """30 VLP-16 sweeps through an urban scene (~25 m), every point."""
     return simulate('vlp16', 'urban', 30, seed=5, name='small')
+
+
+@pytest.fixture(scope='session')
+def small_seq(dense_seq) -> Sequence:
+    """``dense_seq`` sparse (:func:`sparse`)."""
+    return sparse(dense_seq)
 
 
 @pytest.fixture(scope='session')
@@ -66,7 +80,7 @@ def small_bag(tmp_path_factory, small_seq) -> Path:
 
 @pytest.fixture(scope='session')
 def test_bag(tmp_path_factory) -> Path:
-    seq = simulate('vlp16', 'urban', 30, seed=6, name='small_test')
+    seq = sparse(simulate('vlp16', 'urban', 30, seed=6, name='small_test'))
     return write_sequence(tmp_path_factory.mktemp('bags') / 'small_test', seq)
 
 

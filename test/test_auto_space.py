@@ -112,7 +112,7 @@ def test_tune_auto_against_a_running_node(tmp_path, small_bag):
                      '--n-trials', '3', '--only', 'mapping.*', '--out', str(out), timeout=300)
     finally:
         node.terminate()
-        node.wait(10)
+        node.wait(30)  # a loaded machine: its ROS shutdown can take seconds
     assert result.returncode == 0, result.stderr[-2000:]
     assert 'mapping.voxel_size' in result.stderr
     assert 'curated (config/spaces/kiss_icp_node.yaml)' in result.stderr  # ours

@@ -35,14 +35,16 @@ class Bundled:
     rate: float = 2.0            # of the paced replay: the node must keep up (queue depth 10)
     resets: bool = True          # a reset gives a fresh pipeline (GenZ-ICP: not in-process)
     pipeline: str = ''           # its pipeline for target.mode inprocess
+    dense: bool = False          # fed every point (LOAM's and FORM's features: a sparse
+    #                              sweep kills them), else every 8th (conftest.sparse)
 
 
 def _evalio(pipeline: str, knob: str, values: tuple, *options: str,
-            rate: float = 2.0, inertial: bool = False) -> Bundled:
+            rate: float = 2.0, inertial: bool = False, dense: bool = False) -> Bundled:
     return Bundled(['lidartune', 'evalio-node'], '/evalio/odometry', knob,
                    ('-p', f'pipeline:={pipeline}', '-r', 'imu_topic:=/imu', *options), '',
                    inertial, values, '/evalio_node', rate, resets=pipeline != 'genz',
-                   pipeline=f'evalio:{pipeline}')
+                   pipeline=f'evalio:{pipeline}', dense=dense)
 
 
 NODES = {
@@ -58,7 +60,7 @@ NODES = {
                              options=('-r', 'imu_topic:=/imu'), deskew='', inertial=True,
                              pipeline='genz_lio'),
     'evalio kiss': _evalio('kiss', 'voxel_size', (1.0, 0.4), '-p', 'max_num_threads:=1'),
-    'evalio loam': _evalio('loam', 'max_planar_feats_per_sector', (50, 10)),
+    'evalio loam': _evalio('loam', 'max_planar_feats_per_sector', (50, 10), dense=True),
     'evalio mad': _evalio('mad', 'b_max', (0.2, 0.4), '-p', 'num_threads:=1',
                           '-p', 'realtime:=false'),  # else it cuts work by the wall clock
     'evalio ct': _evalio('ct', 'init_voxel_size', (0.2, 0.5),  # the first 20 scans' voxel
@@ -66,7 +68,7 @@ NODES = {
                          rate=0.2),  # ~0.6 s a scan on one thread, 2 s beside other tests
     'evalio genz': _evalio('genz', 'voxel_size', (1.0, 0.4)),
     'evalio form': _evalio('form', 'max_dist_matching', (1.0, 0.4), '-p', 'num_threads:=1',
-                           rate=1.0),
+                           rate=1.0, dense=True),
     'evalio liosam': _evalio('liosam', 'odometrySurfLeafSize', (0.4, 0.8),
                              '-p', 'numberOfCores:=1', inertial=True),
     'evalio dlio': _evalio('dlio', 'vf_res', (0.25, 0.6), '-p', 'imu_calibrate:=false',
@@ -90,7 +92,7 @@ def _without_usable_times(seq: Sequence, how: str) -> Sequence:
 
 
 @pytest.fixture(params=sorted(NODES), scope='module')
-def node(request, ros_node, tmp_path_factory, small_seq, imu_seq):
+def node(request, ros_node, tmp_path_factory, seq_of):
     """A bundled node (deskewing where it can choose), its work directory (node.log) and
     its spec."""
     spec = NODES[request.param]
@@ -102,15 +104,15 @@ def node(request, ros_node, tmp_path_factory, small_seq, imu_seq):
     target.start()
     player = LockstepPlayer(ros_node, '/points', spec.odom_topic, scan_timeout_s=10.0)
     # until the node's odometry publisher has discovered us (an answer sent before is lost)
-    player.play(_first(imu_seq if spec.inertial else small_seq, 2), alive=target.alive)
+    player.play(_first(seq_of(spec), 2), alive=target.alive)
     target.reset()
     yield target, player, work, spec
     target.stop()
 
 
-@pytest.fixture
-def seq_of(small_seq, imu_seq):
-    return lambda spec: imu_seq if spec.inertial else small_seq
+@pytest.fixture(scope='module')
+def seq_of(small_seq, dense_seq, imu_seq):
+    return lambda spec: imu_seq if spec.inertial else dense_seq if spec.dense else small_seq
 
 
 def test_clouds_without_usable_time_are_registered_without_deskew(node, seq_of):
@@ -144,8 +146,9 @@ REPLAYS = {'lockstep window 1': ReplayConfig(window=1),
 @pytest.mark.parametrize('mode', ['live', 'respawn'])
 def test_every_mode_and_player_applies_the_values_on_a_clean_node(node, mode, seq_of,
                                                                  request):
-    """Each bundled node x target mode x player: the values are the node's, the same values
-    give the same poses (the map was cleared), the players agree, another value differs."""
+    """Each bundled node x target mode x player: the values are the node's, the players agree;
+    and with the first player, the same values again give the same poses (the map was
+    cleared: a reset or a respawn, whatever the player), another value differs."""
     target, player, _, spec = node
     if not spec.resets and mode == 'live':
         request.applymarker(pytest.mark.xfail(strict=True, reason=(
@@ -160,15 +163,16 @@ def test_every_mode_and_player_applies_the_values_on_a_clean_node(node, mode, se
         if replay_cfg.mode == 'rate':
             replay_cfg = replace(replay_cfg, rate=spec.rate)
         evaluator = Evaluator(replace(base, replay=replay_cfg), target, player)
-        for value in (spec.values[0], *spec.values):
+        again_and_other = spec.values if name == 'lockstep window 1' else ()
+        for value in (spec.values[0], *again_and_other):
             evaluator.prepare({spec.knob: value})
             assert target.get([spec.knob])[spec.knob] == value, name
             played = evaluator.replay(seq)
             assert played.n_missing == 0 and target.alive(), name
             runs.setdefault(name, []).append(played.trajectory.poses)
-        first, again, other = runs[name]
-        np.testing.assert_allclose(again, first, atol=1e-6, err_msg=f'{name}: not reset')
-        assert np.abs(other - first).max() > 1e-4, f'{name}: {spec.knob} not applied'
+    first, again, other = runs['lockstep window 1']
+    np.testing.assert_allclose(again, first, atol=1e-6, err_msg='not reset')
+    assert np.abs(other - first).max() > 1e-4, f'{spec.knob} not applied'
     for name in REPLAYS:  # lockstep with 1 or 2 in flight and paced replay: the same poses
         np.testing.assert_allclose(runs[name][0], runs['lockstep window 1'][0], atol=1e-6,
                                    err_msg=name)
