@@ -13,7 +13,8 @@ from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager, nullcontext
 from pathlib import Path
 
-from lidartune_ros.config import TunerConfig, load_config
+from lidartune_ros.config.parser import load_config
+from lidartune_ros.config.schema import TunerConfig
 from lidartune_ros.errors import ConfigError, StudyError
 from lidartune_ros.outdir import LOCK, locked, output_dir
 from lidartune_ros.pipelines import pipeline_for

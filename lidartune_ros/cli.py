@@ -10,11 +10,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from lidartune_ros import __version__
-from lidartune_ros.config import AUGMENT_MODELS, NETWORK_MODES, AugmentConfig
+from lidartune_ros.config.schema import AUGMENT_MODELS, NETWORK_MODES, AugmentConfig
 from lidartune_ros.errors import LidartuneError, one_line
 
 if TYPE_CHECKING:  # annotations only
-    from lidartune_ros.config import ObjectiveConfig
+    from lidartune_ros.config.schema import ObjectiveConfig
     from lidartune_ros.ros.tuner_node import TunerNode
 
 LOG = logging.getLogger('lidartune')
@@ -110,7 +110,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 def _objective(args: argparse.Namespace) -> 'ObjectiveConfig':
     """``evaluate``'s flags as an objective, checked as a config's (errors name the flag)."""
-    from lidartune_ros.config import parse_config
+    from lidartune_ros.config.parser import parse_config
     from lidartune_ros.errors import ConfigError
     objective = {'metric': args.metric, 'max_diff_ms': args.max_diff_ms, 'delta': args.delta,
                  'delta_unit': args.delta_unit}

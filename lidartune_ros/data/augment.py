@@ -31,7 +31,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
-from lidartune_ros.config import AugmentConfig
+from lidartune_ros.config.schema import AugmentConfig
 from lidartune_ros.data import pointcloud
 from lidartune_ros.data.clouds import Clouds, LazyClouds, sweep_spans_ns
 from lidartune_ros.data.imu import IMU_MODELS

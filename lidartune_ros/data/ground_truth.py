@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from lidartune_ros.config import TunerConfig
+from lidartune_ros.config.schema import TunerConfig
 from lidartune_ros.data.trajectory import Trajectory, read_kitti, read_text, read_tum
 from lidartune_ros.errors import SequenceError
 

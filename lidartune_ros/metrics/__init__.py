@@ -4,7 +4,7 @@
 import dataclasses
 from typing import Any, ClassVar, Protocol
 
-from lidartune_ros.config import ObjectiveConfig
+from lidartune_ros.config.schema import ObjectiveConfig
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.metrics.drift import Drift
 from lidartune_ros.metrics.evo_errors import Ape, Rpe

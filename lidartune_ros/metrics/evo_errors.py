@@ -4,7 +4,7 @@ import copy
 from dataclasses import dataclass
 from typing import ClassVar
 
-from lidartune_ros.config import ALIGNMENTS, DELTA_UNITS
+from lidartune_ros.config.schema import ALIGNMENTS, DELTA_UNITS
 from lidartune_ros.data.trajectory import Trajectory, matched_poses
 from lidartune_ros.errors import MetricError
 from lidartune_ros.metrics.result import MetricResult, Reference, ns

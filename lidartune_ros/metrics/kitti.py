@@ -6,7 +6,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from lidartune_ros.config import KITTI_LENGTHS
+from lidartune_ros.config.schema import KITTI_LENGTHS
 from lidartune_ros.data.trajectory import (
     Trajectory,
     matched_poses,

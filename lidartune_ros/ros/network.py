@@ -14,7 +14,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from lidartune_ros.config import NETWORK_MODES as MODES
+from lidartune_ros.config.schema import NETWORK_MODES as MODES
 from lidartune_ros.errors import ConfigError
 from lidartune_ros.ros.environment import (
     ADVISED_HIGH,

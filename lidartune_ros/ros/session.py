@@ -13,7 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from lidartune_ros.config import TunerConfig
+from lidartune_ros.config.schema import TunerConfig
 from lidartune_ros.ros.network import Network, network_mode, target_network
 from lidartune_ros.ros.replay import LockstepPlayer
 from lidartune_ros.ros.target import Target

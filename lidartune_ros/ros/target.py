@@ -19,7 +19,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from std_srvs.srv import Trigger
 
-from lidartune_ros.config import TargetConfig
+from lidartune_ros.config.schema import TargetConfig
 from lidartune_ros.errors import NodeError
 from lidartune_ros.guard import die_with_parent
 from lidartune_ros.ports import ParamInfo, as_declared

@@ -23,7 +23,8 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from lidartune_ros.config import TunerConfig, load_config
+from lidartune_ros.config.parser import load_config
+from lidartune_ros.config.schema import TunerConfig
 from lidartune_ros.errors import ConfigError
 from lidartune_ros.ros.environment import with_shm_profile
 from lidartune_ros.ros.network import network_mode, user_domain

@@ -4,7 +4,7 @@ read as the config says and checked by the objective's metric."""
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from lidartune_ros.config import TunerConfig
+from lidartune_ros.config.schema import TunerConfig
 from lidartune_ros.data.augment import augmented_copies
 from lidartune_ros.data.bag import read_sequence
 from lidartune_ros.data.ground_truth import ground_truth_source

@@ -16,7 +16,7 @@ from lidartune_ros.errors import ConfigError
 from lidartune_ros.study_attrs import DEFINITION
 
 if TYPE_CHECKING:  # the schema only: a definition is plain data
-    from lidartune_ros.config import TunerConfig
+    from lidartune_ros.config.schema import TunerConfig
     from lidartune_ros.data.sequence import Sequence
 
 

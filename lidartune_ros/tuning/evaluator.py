@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from lidartune_ros.config import TunerConfig, aggregate_rule
+from lidartune_ros.config.schema import TunerConfig, aggregate_rule
 from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.errors import LidartuneError, MetricError, NodeError, ReplayError

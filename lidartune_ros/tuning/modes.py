@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any, Protocol
 
-from lidartune_ros.config import ReplayConfig, TargetConfig
+from lidartune_ros.config.schema import ReplayConfig, TargetConfig
 from lidartune_ros.errors import NodeError
 from lidartune_ros.ports import PlayerPort, Progress, ReplayResult, TargetPort
 

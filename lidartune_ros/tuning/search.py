@@ -9,7 +9,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import optuna
 
-from lidartune_ros.config import ParamSpec, PrunerConfig, SamplerConfig
+from lidartune_ros.config.schema import ParamSpec, PrunerConfig, SamplerConfig
 
 LOG = logging.getLogger('lidartune')
 Constraints = Callable[[optuna.trial.FrozenTrial], tuple[float]] | None

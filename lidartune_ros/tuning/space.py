@@ -7,7 +7,7 @@ from typing import Any
 
 import optuna
 
-from lidartune_ros.config import ParamSpec
+from lidartune_ros.config.schema import ParamSpec
 from lidartune_ros.errors import ConfigError
 from lidartune_ros.ports import ParamInfo
 from lidartune_ros.share import shipped_space

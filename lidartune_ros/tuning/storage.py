@@ -5,7 +5,7 @@ from typing import Any
 
 import optuna
 
-from lidartune_ros.config import ParamSpec, StudyConfig
+from lidartune_ros.config.schema import ParamSpec, StudyConfig
 from lidartune_ros.errors import ConfigError
 from lidartune_ros.storage_url import make_storage, mask_url, scrub
 from lidartune_ros.study_attrs import DEFINITION

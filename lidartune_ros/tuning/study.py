@@ -12,7 +12,7 @@ import optuna
 import yaml
 
 from lidartune_ros.atomic import write_atomic
-from lidartune_ros.config import TunerConfig
+from lidartune_ros.config.schema import TunerConfig
 from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.errors import (

@@ -9,7 +9,7 @@ from typing import Any
 
 import optuna
 
-from lidartune_ros.config import ParamSpec
+from lidartune_ros.config.schema import ParamSpec
 from lidartune_ros.errors import ConfigError, LidartuneError
 from lidartune_ros.report.outputs import load_recorded_study
 
