@@ -15,7 +15,7 @@ from pathlib import Path
 import optuna
 import yaml
 
-from lidartune_ros.data.bag import write_sequence
+from lidartune_ros.data.bag_writer import write_sequence
 from lidartune_ros.ros.environment import apply_ros_environment
 from lidartune_ros.simulate import simulate
 

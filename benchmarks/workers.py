@@ -190,7 +190,7 @@ def main() -> None:
         storage_figures(tmp)
     if args.skip_odometry:
         return
-    from lidartune_ros.data.bag import write_sequence
+    from lidartune_ros.data.bag_writer import write_sequence
     from lidartune_ros.ros.environment import apply_ros_environment
     from lidartune_ros.simulate import simulate
     apply_ros_environment(61)

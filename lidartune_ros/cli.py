@@ -21,7 +21,7 @@ LOG = logging.getLogger('lidartune')
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from lidartune_ros.data.bag import write_sequence
+    from lidartune_ros.data.bag_writer import write_sequence
     from lidartune_ros.simulate import FROM_REST_S, simulate
     if args.trajectory and not Path(args.trajectory).is_file():
         raise LidartuneError(f'--trajectory {args.trajectory}: no such file')
@@ -45,7 +45,7 @@ def _path_length(seq) -> float:
 
 
 def _import_kitti(args: argparse.Namespace) -> int:
-    from lidartune_ros.data.bag import write_sequence
+    from lidartune_ros.data.bag_writer import write_sequence
     from lidartune_ros.data.kitti import read_kitti_sequence
     seq = read_kitti_sequence(Path(args.seq_dir), Path(args.poses) if args.poses else None,
                               timestamps=args.timestamps)
@@ -58,7 +58,8 @@ def _augment(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from lidartune_ros.data.augment import augmented_copy
-    from lidartune_ros.data.bag import read_sequence, write_sequence
+    from lidartune_ros.data.bag import read_sequence
+    from lidartune_ros.data.bag_writer import write_sequence
     from lidartune_ros.data.ground_truth import GroundTruthSource
     cfg = AugmentConfig(**{f.name: getattr(args, f.name) for f in fields(AugmentConfig)})
     seq = read_sequence(args.in_bag, args.cloud_topic, GroundTruthSource(topic=args.gt_topic),

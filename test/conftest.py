@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lidartune_ros.data.bag import write_sequence
+from lidartune_ros.data.bag_writer import write_sequence
 from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.ros.environment import (
     MAX_DOMAIN_ID,

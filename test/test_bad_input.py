@@ -11,7 +11,7 @@ import optuna
 import pytest
 import yaml
 
-from lidartune_ros.data.bag import write_sequence
+from lidartune_ros.data.bag_writer import write_sequence
 
 from conftest import NODE_COMMAND, cli
 

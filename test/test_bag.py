@@ -8,15 +8,8 @@ import pytest
 from rosbags.rosbag2 import Writer
 from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__String as String
 
-from lidartune_ros.data.bag import (
-    CLOUD_TYPE,
-    ROSBAGS_MSGS,
-    TYPESTORE,
-    cloud_message,
-    read_sequence,
-    read_trajectory,
-    write_sequence,
-)
+from lidartune_ros.data.bag import CLOUD_TYPE, TYPESTORE, read_sequence, read_trajectory
+from lidartune_ros.data.bag_writer import ROSBAGS_MSGS, cloud_message, write_sequence
 from lidartune_ros.data.ground_truth import GroundTruthSource
 from lidartune_ros.data.trajectory import Trajectory, write_tum
 from lidartune_ros.errors import SequenceError

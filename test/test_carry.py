@@ -9,14 +9,8 @@ import numpy as np
 import pytest
 
 from lidartune_ros.config import TargetConfig
-from lidartune_ros.data.bag import (
-    ODOMETRY_TYPE,
-    ROSBAGS_MSGS,
-    TYPESTORE,
-    odometry_message,
-    read_sequence,
-    write_sequence,
-)
+from lidartune_ros.data.bag import ODOMETRY_TYPE, TYPESTORE, read_sequence
+from lidartune_ros.data.bag_writer import ROSBAGS_MSGS, odometry_message, write_sequence
 from lidartune_ros.data.carried import RawTopic, due_counts
 from lidartune_ros.data.ground_truth import GroundTruthSource
 from lidartune_ros.errors import SequenceError

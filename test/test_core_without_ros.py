@@ -22,7 +22,7 @@ SCRIPT = textwrap.dedent('''
         for module in pkgutil.walk_packages(root.__path__, f'{root.__name__}.'):
             importlib.import_module(module.name)
     from lidartune_ros.config import parse_config
-    from lidartune_ros.data.bag import write_sequence
+    from lidartune_ros.data.bag_writer import write_sequence
     from lidartune_ros.simulate import simulate
 
     out = Path(sys.argv[1])

@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from lidartune_ros import cli
-from lidartune_ros.data.bag import write_sequence
+from lidartune_ros.data.bag_writer import write_sequence
 from lidartune_ros.data.trajectory import write_tum
 from lidartune_ros.simulate import simulate
 

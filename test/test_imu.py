@@ -94,7 +94,8 @@ def test_simulate_writes_imu_and_its_mount(tmp_path):
 
 
 def test_augment_writes_a_reversed_copy_with_its_imu_backwards(tmp_path, walk):
-    from lidartune_ros.data.bag import read_sequence, write_sequence
+    from lidartune_ros.data.bag import read_sequence
+    from lidartune_ros.data.bag_writer import write_sequence
     bag = write_sequence(tmp_path / 'walk', walk)
     result = cli('augment', str(bag), str(tmp_path / 'aug'), '--copies', '2')
     assert result.returncode == 0, result.stderr

@@ -95,7 +95,7 @@ def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag, sig
 @pytest.fixture(scope='module')
 def long_bag(tmp_path_factory) -> Path:
     """90 sweeps: a replay of seconds, so a kill 0.3 s into a warm trial lands in it."""
-    from lidartune_ros.data.bag import write_sequence
+    from lidartune_ros.data.bag_writer import write_sequence
     from lidartune_ros.simulate import simulate
     return write_sequence(tmp_path_factory.mktemp('long') / 'long',
                           simulate('vlp16', 'urban', 90, seed=7, name='long'))

@@ -13,7 +13,8 @@ import yaml
 from lidartune_ros.config import AugmentConfig
 from lidartune_ros.data import bag as bagmod
 from lidartune_ros.data.augment import augmented_copy
-from lidartune_ros.data.bag import read_sequence, write_sequence
+from lidartune_ros.data.bag import read_sequence
+from lidartune_ros.data.bag_writer import write_sequence
 from lidartune_ros.data.clouds import CloudFile
 from lidartune_ros.data.ground_truth import GroundTruthSource
 from lidartune_ros.data.sequence import Sequence

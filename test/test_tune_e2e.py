@@ -159,7 +159,7 @@ def test_a_kitti_sequence_imports_and_tunes_with_deskew_in_the_space(tmp_path, k
 def test_a_lidar_inertial_node_is_tuned_on_lidar_and_imu(tmp_path, imu_seq):
     """RKO-LIO on a simulated walk with a 200 Hz IMU, carried in lockstep (and played
     backwards in the reversed copy)."""
-    from lidartune_ros.data.bag import write_sequence
+    from lidartune_ros.data.bag_writer import write_sequence
     from lidartune_ros.simulate import simulate
     train = write_sequence(tmp_path / 'walk', imu_seq)
     test = write_sequence(tmp_path / 'walk_test', simulate(

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lidartune_ros.data.bag import static_transform
+from lidartune_ros.data.bag_writer import static_transform
 from lidartune_ros.data.clouds import LazyClouds
 from lidartune_ros.data.imu import IMU_MODELS
 from lidartune_ros.data.sequence import Sequence
