@@ -89,7 +89,7 @@ def test_augment_has_a_flag_for_every_augmentation_knob():
     """``augment``'s flags are the config's ``augmentation`` section: same names, defaults."""
     from dataclasses import fields
 
-    from lidartune_ros.cli import build_parser
+    from lidartune_ros.cli_parser import build_parser
     from lidartune_ros.config import AugmentConfig
     knobs = fields(AugmentConfig)
     args = build_parser().parse_args(['augment', 'in', 'out'])

@@ -1,0 +1,158 @@
+"""The ``lidartune`` command line: a parser per command (their bodies are in :mod:`.cli`)."""
+
+import argparse
+from dataclasses import fields
+
+from lidartune_ros import __version__
+from lidartune_ros.config.schema import AUGMENT_MODELS, NETWORK_MODES, AugmentConfig
+
+
+def _lengths(text: str) -> list[float]:
+    """``--lengths 100,200,300``: segment lengths [m]."""
+    try:
+        return [float(v) for v in text.split(',')]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'segment lengths in metres, comma-separated '
+                                         f'(100,200,300), got {text!r}') from None
+
+
+BUNDLED_NODES = {  # command: (module under lidartune_ros.ros.nodes, what it runs)
+    'kiss-icp-node': ('kiss_icp', 'KISS-ICP'), 'genz-icp-node': ('genz_icp', 'GenZ-ICP'),
+    'rko-lio-node': ('rko_lio', 'RKO-LIO (LiDAR-inertial)'),
+    'genz-lio-node': ('genz_lio', 'GenZ-LIO (LiDAR-inertial)'),
+    'evalio-node': ('evalio', 'evalio (any of its pipelines: -p pipeline:=NAME)'),
+}
+
+
+
+def _simulate_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('simulate', help='write a synthetic LiDAR sequence as a rosbag2')
+    p.add_argument('out')
+    p.add_argument('--sensor', choices=['vlp16', 'hdl64', 'os1-128'], default='vlp16')
+    p.add_argument('--scene', choices=['urban', 'forest', 'highway', 'corridor'],
+                   default='urban')
+    p.add_argument('--frames', type=int, default=100)
+    p.add_argument('--trajectory', help='KITTI poses file to drive along')
+    p.add_argument('--start', type=int, default=0, help='first KITTI frame')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
+    p.add_argument('--motion', choices=['car', 'handheld'], default='car',
+                   help='a car on the terrain, or a walker\'s 6-DoF gait (default: car)')
+    p.add_argument('--from-rest-s', type=float, metavar='S',
+                   help='the car starts standing and reaches its speed in S seconds; 0: at '
+                        'speed from the first sweep (default: 2)')
+    p.add_argument('--imu-rate', type=float, default=0.0, metavar='HZ',
+                   help='also write /imu at this rate (angular velocity and specific force '
+                        'of the motion, noise of --imu-model) and the LiDAR-IMU mount on '
+                        '/tf_static; 0 = no IMU (default)')
+    p.add_argument('--imu-model', choices=['consumer-mems', 'industrial-mems'],
+                   default='consumer-mems', help='IMU noise densities (default: consumer-mems)')
+
+
+def _import_kitti_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('import-kitti', help='KITTI odometry sequence -> rosbag2')
+    p.add_argument('seq_dir')
+    p.add_argument('out')
+    p.add_argument('--poses', help='KITTI poses file (camera frame)')
+    p.add_argument('--timestamps', choices=['none', 'azimuth'], default='none',
+                   help='per-point time: none (the scans as shipped; nodes register them '
+                        'without deskew) or azimuth (t from each point\'s azimuth over the '
+                        '0.1 s HDL-64E sweep, so data.deskew can be tuned)')
+    p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
+
+
+def _augment_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('augment', help='write augmented copies of a bag')
+    p.add_argument('in_bag')
+    p.add_argument('out_dir')
+    for knob in fields(AugmentConfig):  # the config's knobs, its defaults and help
+        p.add_argument('--' + knob.name.replace('_', '-'), type=type(knob.default),
+                       default=knob.default, help=f'{knob.metadata["help"]} (default: '
+                       f'{knob.default})', **({'choices': AUGMENT_MODELS}
+                                              if knob.name == 'model' else {}))
+    p.add_argument('--cloud-topic', default='/points')
+    p.add_argument('--gt-topic', default='/ground_truth')
+    p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
+
+
+def _evaluate_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('evaluate', help='score an estimated trajectory against ground truth')
+    p.add_argument('--gt', required=True)
+    p.add_argument('--est', required=True)
+    p.add_argument('--metric', choices=['kitti', 'rpe', 'ape', 'drift'], default='kitti',
+                   help='drift: --gt is the bag of a closed loop (first and last scans)')
+    p.add_argument('--cloud-topic', default='/points', help='drift: the scans in --gt')
+    p.add_argument('--lengths', type=_lengths, help='KITTI segment lengths, e.g. 100,200,300')
+    p.add_argument('--json', action='store_true')
+    p.add_argument('--gt-topic', default='/ground_truth')
+    p.add_argument('--est-topic', default='/kiss/odometry')
+    p.add_argument('--gt-times')
+    p.add_argument('--est-times')
+    p.add_argument('--max-diff-ms', type=float, default=1.0)
+    p.add_argument('--align', nargs='?', const='se3', choices=['none', 'origin', 'se3', 'sim3'],
+                   help='rpe/ape: align the estimate first: none, origin (first poses equal; '
+                        'the APE default), se3 or sim3 (Umeyama); --align alone: se3')
+    p.add_argument('--correct-scale', action='store_true', help='rpe/ape: --align sim3')
+    p.add_argument('--delta', type=float, default=1.0, help='rpe: poses this far apart')
+    p.add_argument('--delta-unit', choices=['frames', 'm'], default='frames')
+
+
+def _tune_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('tune', help='tune an odometry node (see README: config)')
+    p.add_argument('config', nargs='?')
+    p.add_argument('--auto', action='store_true',
+                   help='infer the search space from the running node (--node, --bag)')
+    p.add_argument('--node', help='--auto: the running odometry node, e.g. /kiss_icp_node')
+    p.add_argument('--bag', help='--auto: the bag to tune on (ground truth on /ground_truth)')
+    p.add_argument('--only', action='append', default=[], metavar='GLOB',
+                   help='--auto: tune only parameters matching GLOB (repeatable)')
+    p.add_argument('--exclude', action='append', default=[], metavar='GLOB',
+                   help='--auto: never tune parameters matching GLOB (repeatable)')
+    p.add_argument('--full-range', action='store_true',
+                   help='--auto: search a foreign node\'s declared ranges whole (default: '
+                        'x0.25..x4 around its values; our nodes use their curated spaces)')
+    p.add_argument('--input-topic', default='/points')
+    p.add_argument('--odom-topic', default='/kiss/odometry')
+    p.add_argument('--n-trials', type=int,
+                   help='trials the study holds when done (study.n_trials)')
+    p.add_argument('--timeout-min', type=float, metavar='M',
+                   help='start no new trial after M minutes; the running one finishes, the '
+                        'outputs are written, exit 0; rerun to resume (study.timeout_min)')
+    p.add_argument('--storage', help='study storage URL (also: $LIDARTUNE_STORAGE, '
+                                      'study.storage_file)')
+    p.add_argument('--study')
+    p.add_argument('--out', default='out')
+    p.add_argument('--workers', type=int, help='parallel workers on this host (study.workers)')
+    p.add_argument('--new-study', action='store_true',
+                   help='the study exists with another definition (space, objective, data): '
+                        'start a fresh one beside it, named NAME-2, NAME-3, ...')
+    p.add_argument('--force-resume', action='store_true',
+                   help='resume the study even though its definition differs')
+    p.add_argument('--network', choices=NETWORK_MODES,
+                   help='target.network: loopback keeps a node the tuner starts on a private '
+                        'ROS domain on this host; inherit joins your ROS environment')
+    p.add_argument('--worker-of-pool', action='store_true', help=argparse.SUPPRESS)
+
+
+def _report_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('report', help='write the report of a study in OUT_DIR')
+    p.add_argument('out_dir')
+    p.add_argument('--storage')
+    p.add_argument('--study', help='study name (default: from OUT_DIR/summary.json)')
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """``lidartune``'s parser: ``args.command`` names the command."""
+    parser = argparse.ArgumentParser(prog='lidartune', description=(
+        'Black-box hyper-parameter tuning of ROS 2 LiDAR odometry nodes.'))
+    parser.add_argument('--version', action='version', version=f'lidartune {__version__}')
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+    _simulate_parser(sub)
+    _import_kitti_parser(sub)
+    _augment_parser(sub)
+    _evaluate_parser(sub)
+    _tune_parser(sub)
+    _report_parser(sub)
+    for command, (_, what) in BUNDLED_NODES.items():
+        sub.add_parser(command, help=f'run the bundled {what} odometry node')
+    return parser
