@@ -34,7 +34,7 @@ def _simulate(args: argparse.Namespace) -> int:
                        imu_rate=args.imu_rate, imu_model=args.imu_model)
     except ValueError as err:
         raise LidartuneError(str(err)) from None
-    write_sequence(args.out, seq, storage=args.storage)
+    write_sequence(args.out, seq, storage=args.storage, version=args.bag_version)
     LOG.info('wrote %s: %d scans, %.1f m path', args.out, len(seq), float(_path_length(seq)))
     return 0
 
@@ -49,7 +49,7 @@ def _import_kitti(args: argparse.Namespace) -> int:
     from lidartune_ros.data.kitti import read_kitti_sequence
     seq = read_kitti_sequence(Path(args.seq_dir), Path(args.poses) if args.poses else None,
                               timestamps=args.timestamps)
-    write_sequence(args.out, seq, storage=args.storage)
+    write_sequence(args.out, seq, storage=args.storage, version=args.bag_version)
     LOG.info('wrote %s: %d scans', args.out, len(seq))
     return 0
 
@@ -75,7 +75,8 @@ def _augment(args: argparse.Namespace) -> int:
         write_sequence(path, replace(copy, name=path.name,
                                      carried=copy.carried if reversed_copy else ()),
                        cloud_topic=args.cloud_topic, gt_topic=args.gt_topic,
-                       storage=args.storage, carry_from=None if reversed_copy else args.in_bag)
+                       storage=args.storage, version=args.bag_version,
+                       carry_from=None if reversed_copy else args.in_bag)
         LOG.info('wrote %s', path)
     return 0
 

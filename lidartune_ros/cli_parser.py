@@ -4,7 +4,23 @@ import argparse
 from dataclasses import fields
 
 from lidartune_ros import __version__
-from lidartune_ros.config.schema import AUGMENT_MODELS, NETWORK_MODES, AugmentConfig
+from lidartune_ros.config.schema import (
+    AUGMENT_MODELS,
+    BAG_STORAGES,
+    BAG_VERSIONS,
+    DEFAULT_BAG_VERSION,
+    NETWORK_MODES,
+    AugmentConfig,
+)
+
+
+def _bag_output_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of a command that writes bags: storage plug-in and metadata version."""
+    p.add_argument('--storage', choices=BAG_STORAGES, default='sqlite3',
+                   help='rosbag2 storage plug-in (default: sqlite3)')
+    p.add_argument('--bag-version', type=int, choices=BAG_VERSIONS, default=DEFAULT_BAG_VERSION,
+                   help='rosbag2 metadata version: 8 opens in Humble, Iron and Jazzy; 9 only '
+                        f'in Jazzy and newer (default: {DEFAULT_BAG_VERSION})')
 
 
 def _lengths(text: str) -> list[float]:
@@ -35,7 +51,7 @@ def _simulate_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--trajectory', help='KITTI poses file to drive along')
     p.add_argument('--start', type=int, default=0, help='first KITTI frame')
     p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
+    _bag_output_arguments(p)
     p.add_argument('--motion', choices=['car', 'handheld'], default='car',
                    help='a car on the terrain, or a walker\'s 6-DoF gait (default: car)')
     p.add_argument('--from-rest-s', type=float, metavar='S',
@@ -58,7 +74,7 @@ def _import_kitti_parser(sub: argparse._SubParsersAction) -> None:
                    help='per-point time: none (the scans as shipped; nodes register them '
                         'without deskew) or azimuth (t from each point\'s azimuth over the '
                         '0.1 s HDL-64E sweep, so data.deskew can be tuned)')
-    p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
+    _bag_output_arguments(p)
 
 
 def _augment_parser(sub: argparse._SubParsersAction) -> None:
@@ -72,7 +88,7 @@ def _augment_parser(sub: argparse._SubParsersAction) -> None:
                                               if knob.name == 'model' else {}))
     p.add_argument('--cloud-topic', default='/points')
     p.add_argument('--gt-topic', default='/ground_truth')
-    p.add_argument('--storage', choices=['sqlite3', 'mcap'], default='sqlite3')
+    _bag_output_arguments(p)
 
 
 def _evaluate_parser(sub: argparse._SubParsersAction) -> None:

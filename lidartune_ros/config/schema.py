@@ -45,6 +45,9 @@ KITTI_LENGTHS = (100, 200, 300, 400, 500, 600, 700, 800)  # the devkit's segment
 ALIGNMENTS = ('none', 'origin', 'se3', 'sim3')
 DELTA_UNITS = ('frames', 'm')
 NETWORK_MODES = ('auto', 'loopback', 'inherit')
+BAG_STORAGES = ('sqlite3', 'mcap')     # rosbag2 storage plug-ins we write and read
+BAG_VERSIONS = (8, 9)                  # rosbag2 metadata versions we write
+DEFAULT_BAG_VERSION = 8                # the newest Humble's and Iron's rosbag2 open
 
 
 AUGMENT_MODELS = ('paper', 'smooth', 'domain', 'degenerate')

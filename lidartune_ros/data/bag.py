@@ -11,6 +11,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.typesys import Stores, get_typestore
 
+from lidartune_ros.config.schema import BAG_STORAGES
 from lidartune_ros.data import pointcloud
 from lidartune_ros.data.carried import RawTopic
 from lidartune_ros.data.clouds import CloudFile
@@ -28,7 +29,7 @@ CLOUD_TYPE = 'sensor_msgs/msg/PointCloud2'
 ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
 POSE_TYPES = (ODOMETRY_TYPE, 'geometry_msgs/msg/PoseStamped',
               'geometry_msgs/msg/PoseWithCovarianceStamped')
-STORAGES = {'sqlite3': StoragePlugin.SQLITE3, 'mcap': StoragePlugin.MCAP}
+STORAGES = {name: StoragePlugin[name.upper()] for name in BAG_STORAGES}
 
 
 TF_TYPE = 'tf2_msgs/msg/TFMessage'

@@ -7,13 +7,25 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rosbags.interfaces import (
+    Connection,
+    ConnectionExtRosbag2,
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag2 import Writer
 
+from lidartune_ros.config.schema import BAG_VERSIONS, DEFAULT_BAG_VERSION
 from lidartune_ros.data import pointcloud
 from lidartune_ros.data.bag import (
     CLOUD_TYPE,
     ODOMETRY_TYPE,
     STORAGES,
+    TF_TOPICS,
     TF_TYPE,
     TYPESTORE,
     open_bag,
@@ -101,15 +113,19 @@ ROSBAGS_MSGS = _RosbagsTypes()
 
 def write_sequence(path: Path | str, seq: Sequence, *, cloud_topic: str = '/points',
                    gt_topic: str = '/ground_truth', storage: str = 'sqlite3',
-                   carry_from: Path | str | None = None, world_frame: str = 'map') -> Path:
-    """Write ``seq`` (its IMU and carried topics too) as a rosbag2; the other topics of bag
-    ``carry_from`` are copied over.
+                   carry_from: Path | str | None = None, world_frame: str = 'map',
+                   version: int = DEFAULT_BAG_VERSION) -> Path:
+    """Write ``seq`` (its IMU and carried topics too) as a rosbag2 of metadata ``version``; the
+    other topics of bag ``carry_from`` are copied over with the QoS they were recorded with.
 
     Writes into a temporary sibling directory and renames it, so a failure leaves nothing.
     """
     path = Path(path)
     if storage not in STORAGES:
         raise SequenceError(f'storage must be one of {", ".join(STORAGES)}, but got {storage!r}')
+    if version not in BAG_VERSIONS:
+        raise SequenceError(f'bag version must be one of {", ".join(map(str, BAG_VERSIONS))}, '
+                            f'but got {version!r}')
     if path.exists():
         raise SequenceError(f'{path}: already exists; refusing to overwrite a bag')
     if storage == 'sqlite3':
@@ -119,7 +135,7 @@ def write_sequence(path: Path | str, seq: Sequence, *, cloud_topic: str = '/poin
     staging.mkdir(parents=True)
     tmp = staging / path.name  # storage files are named after the bag directory
     try:
-        with Writer(tmp, version=9, storage_plugin=STORAGES[storage]) as writer:
+        with Writer(tmp, version=version, storage_plugin=STORAGES[storage]) as writer:
             records = _sequence_records(writer, seq, cloud_topic, gt_topic, world_frame)
             if carry_from is not None:
                 written = {cloud_topic, gt_topic, *(t.topic for t in seq.carried)}
@@ -155,7 +171,8 @@ def _sequence_records(writer: Writer, seq: Sequence, cloud_topic: str, gt_topic:
         if raw.msgtype not in TYPESTORE.types:
             raise SequenceError(f'{raw.topic}: cannot write {raw.msgtype}: not a ROS 2 Jazzy '
                                 f'message type rosbags knows')
-        rconn = writer.add_connection(raw.topic, raw.msgtype, typestore=TYPESTORE)
+        rconn = writer.add_connection(raw.topic, raw.msgtype, typestore=TYPESTORE,
+                                      offered_qos_profiles=_offered_qos(raw.topic))
         for stamp, payload in zip(raw.stamps_ns, raw.payloads):
             yield rconn, int(stamp), payload
 
@@ -167,9 +184,28 @@ def _carried_records(writer: Writer, source: Path, skip: set[str]) -> Iterator[t
         if not conns:  # (rosbags reads every connection when given none)
             return
         out = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data,
-                                           rihs01=c.digest, typestore=TYPESTORE)
+                                           rihs01=c.digest, typestore=TYPESTORE,
+                                           offered_qos_profiles=_recorded_qos(c))
                for c in conns}
         for conn, ts, raw in reader.messages(connections=conns):
             yield out[conn.id], ts, bytes(raw)
     finally:
         reader.close()
+
+
+# /tf_static as tf2's static broadcaster offers it, so `ros2 bag play` hands it to late joiners
+_STATIC_QOS = Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL,
+                  deadline=QosTime(0, 0), lifespan=QosTime(0, 0),  # 0: the RMW's default
+                  liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=QosTime(0, 0),
+                  avoid_ros_namespace_conventions=False)
+
+
+def _offered_qos(topic: str) -> tuple[Qos, ...]:
+    """The QoS a topic we write is offered with: transient local for /tf_static, else none."""
+    return (_STATIC_QOS,) if TF_TOPICS.get(topic) else ()
+
+
+def _recorded_qos(conn: Connection) -> tuple[Qos, ...]:
+    """The QoS a topic of a source bag was recorded with (none from other formats)."""
+    ext = conn.ext
+    return tuple(ext.offered_qos_profiles) if isinstance(ext, ConnectionExtRosbag2) else ()
