@@ -28,6 +28,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-jinja2</exec_depend>
   <exec_depend>python3-sqlalchemy</exec_depend>
   <exec_depend>python3-psycopg2</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>

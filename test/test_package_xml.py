@@ -9,7 +9,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'matplotlib': 'python3-matplotlib',
         'yaml': 'python3-yaml', 'sqlalchemy': 'python3-sqlalchemy', 'tqdm': 'python3-tqdm',
-        'rosbags': 'python3-rosbags-pip',
+        'rosbags': 'python3-rosbags-pip', 'jinja2': 'python3-jinja2',
         'psycopg': 'python3-psycopg2'}  # psycopg 3 is optional: psycopg2 drives postgresql://
 
 

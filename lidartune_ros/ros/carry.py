@@ -94,6 +94,11 @@ class Carrier:
         if self._clock is not None:
             self._clock.publish(Clock(clock=ns_to_stamp(int(self.seq.stamps_ns[index]))))
 
+    @property
+    def carries(self) -> bool:
+        """Whether the sequence has any message to go out beside its scans."""
+        return bool(self._streams or self._latched or self._clock is not None)
+
     def matched(self) -> bool:
         """Every subscription the graph knows of each carried topic and of /clock is matched
         (a message sent before would be lost to it), for ``SETTLE_S`` where a publisher is

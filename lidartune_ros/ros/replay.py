@@ -15,7 +15,7 @@ from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.errors import ReplayError
 from lidartune_ros.ports import Progress, ReplayResult
-from lidartune_ros.ros.carry import Carrier
+from lidartune_ros.ros.carry import SETTLE_S, Carrier
 from lidartune_ros.ros.messages import pose_from_odometry, to_cloud_msg, type_name
 
 QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
@@ -35,6 +35,7 @@ class LockstepPlayer:
         self.pub = node.create_publisher(PointCloud2, input_topic, QOS)
         self.sub = node.create_subscription(Odometry, odom_topic, self._on_odom, QOS)
         self._received: dict[int, np.ndarray] = {}
+        self._first_seen: dict[bytes, float] = {}  # scan subscriber's endpoint GID: when
 
     def _on_odom(self, msg: Odometry) -> None:
         self._received[stamp_ns(msg.header.stamp)] = pose_from_odometry(msg)
@@ -166,9 +167,19 @@ class LockstepPlayer:
 
     def _carrier(self, seq: Sequence) -> Carrier:
         carrier = Carrier(self.node, seq, self.clock)
-        self._spin_until(carrier.matched, self.scan_timeout_s)
+        self._spin_until(lambda: (self._settled() or not carrier.carries) and carrier.matched(),
+                         self.scan_timeout_s)
         carrier.start()
         return carrier
+
+    def _settled(self) -> bool:
+        """Each subscriber of our scans was first seen ``SETTLE_S`` ago: a node's other
+        subscriptions (its IMU, /clock) reach the graph a moment after the first one, and a
+        carried message sent before the graph knows of them is lost to a fresh node."""
+        now = time.monotonic()
+        gids = [bytes(info.endpoint_gid)
+                for info in self.node.get_subscriptions_info_by_topic(self.pub.topic_name)]
+        return all(now - self._first_seen.setdefault(gid, now) >= SETTLE_S for gid in gids)
 
     def _result(self, seq: Sequence, missing: int, times: list[float]) -> ReplayResult:
         wanted = set(seq.stamps_ns.tolist())

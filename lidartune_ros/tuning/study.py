@@ -290,7 +290,8 @@ class Tuner:
                 frozen = self._tell(trial, state=optuna.trial.TrialState.PRUNED)
             except LidartuneError:
                 frozen = self._tell(trial, state=optuna.trial.TrialState.FAIL)
-            except KeyboardInterrupt:
+            except KeyboardInterrupt:  # also one outside the objective: before or after it
+                trial.set_user_attr('fail_reason', INTERRUPTED)
                 self._tell(trial, state=optuna.trial.TrialState.FAIL)
                 raise
         self._log_trial(self.study, frozen)
