@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from lidartune_ros.config import ObjectiveConfig, ReplayConfig, TargetConfig, TunerConfig
-from lidartune_ros.data import pointcloud
+from lidartune_ros.data import point_time
 from lidartune_ros.pipelines import pipeline_for
 from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.ros.environment import apply_ros_environment, ros_environment
@@ -69,7 +69,7 @@ def evalio_conversions(seq) -> list[tuple[float, float]]:
     pipeline, out = evalio_kiss(), []
     other = np.dtype(evalio.STANDARD.descr + [('reflectivity', '<u2')])
     for cloud, stamp in zip(seq.clouds, seq.stamps_ns):
-        times_ns = pointcloud.absolute_times_ns(cloud, cloud['t'].astype(np.float64),
+        times_ns = point_time.absolute_times_ns(point_time.point_times(cloud, stamp)[0],
                                                 int(stamp))
         copied = np.zeros(len(cloud), other)
         for name in cloud.dtype.names:
@@ -105,7 +105,7 @@ class Direct:
             return self.target.register(self.seq, k)
         cloud, stamp = self.seq.clouds[k], int(self.seq.stamps_ns[k])
         scan = self.odometry.measurement(
-            cloud, pointcloud.absolute_times_ns(cloud, cloud['t'].astype(np.float64), stamp),
+            cloud, point_time.absolute_times_ns(point_time.point_times(cloud, stamp)[0], stamp),
             stamp)
         start = time.perf_counter()
         self.odometry.pipe.add_lidar(scan)

@@ -22,6 +22,7 @@ LOG = logging.getLogger('lidartune')
 
 def _simulate(args: argparse.Namespace) -> int:
     from lidartune_ros.data.bag_writer import write_sequence
+    from lidartune_ros.data.conversions import mount_pose
     from lidartune_ros.simulate import FROM_REST_S, simulate
     if args.trajectory and not Path(args.trajectory).is_file():
         raise LidartuneError(f'--trajectory {args.trajectory}: no such file')
@@ -31,7 +32,8 @@ def _simulate(args: argparse.Namespace) -> int:
                        lazy=True,  # ray-cast as written: constant memory
                        motion=args.motion,
                        from_rest_s=FROM_REST_S if args.from_rest_s is None else args.from_rest_s,
-                       imu_rate=args.imu_rate, imu_model=args.imu_model)
+                       imu_rate=args.imu_rate, imu_model=args.imu_model,
+                       imu_mount=None if args.imu_mount is None else mount_pose(args.imu_mount))
     except ValueError as err:
         raise LidartuneError(str(err)) from None
     write_sequence(args.out, seq, storage=args.storage, version=args.bag_version)

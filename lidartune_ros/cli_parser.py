@@ -32,6 +32,18 @@ def _lengths(text: str) -> list[float]:
                                          f'(100,200,300), got {text!r}') from None
 
 
+def _mount(text: str) -> list[float]:
+    """``--imu-mount 0.1,0,0.05,0,0,90``: offset [m] and roll, pitch, yaw [deg]."""
+    try:
+        values = [float(v) for v in text.split(',')]
+    except ValueError:
+        values = []
+    if len(values) != 6:
+        raise argparse.ArgumentTypeError(f'six numbers X,Y,Z,ROLL,PITCH,YAW (m, deg), got '
+                                         f'{text!r}')
+    return values
+
+
 BUNDLED_NODES = {  # command: (module under lidartune_ros.ros.nodes, what it runs)
     'kiss-icp-node': ('kiss_icp', 'KISS-ICP'), 'genz-icp-node': ('genz_icp', 'GenZ-ICP'),
     'rko-lio-node': ('rko_lio', 'RKO-LIO (LiDAR-inertial)'),
@@ -61,6 +73,10 @@ def _simulate_parser(sub: argparse._SubParsersAction) -> None:
                    help='also write /imu at this rate (angular velocity and specific force '
                         'of the motion, noise of --imu-model) and the LiDAR-IMU mount on '
                         '/tf_static; 0 = no IMU (default)')
+    p.add_argument('--imu-mount', type=_mount, metavar='X,Y,Z,ROLL,PITCH,YAW',
+                   help='the IMU\'s pose on the LiDAR: offset [m] and rotation [deg, '
+                        'extrinsic x-y-z], on /tf_static as lidar <- imu (default: '
+                        '0,0,0,0,0,0)')
     p.add_argument('--imu-model', choices=['consumer-mems', 'industrial-mems'],
                    default='consumer-mems', help='IMU noise densities (default: consumer-mems)')
 

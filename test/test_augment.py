@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from lidartune_ros.data import pointcloud
+from lidartune_ros.data import point_time, pointcloud
 from lidartune_ros.data.augment import (
     AugmentConfig,
     SmoothPerturbation,
@@ -149,7 +149,7 @@ def test_smooth_moves_each_point_at_its_own_time_and_the_truth_at_the_stamp(smal
                                small_seq.gt.poses @ np.linalg.inv(delta.at(small_seq.stamps_ns)))
     for i in (0, len(small_seq) - 1):
         cloud, stamp = small_seq.clouds[i], int(small_seq.stamps_ns[i])
-        times = pointcloud.absolute_times_ns(cloud, cloud['t'].astype(np.float64), stamp)
+        times = point_time.absolute_times_ns(point_time.point_times(cloud, stamp)[0], stamp)
         at = delta.at(times)  # one transform per point, unbinned
         expected = np.einsum('nij,nj->ni', at[:, :3, :3], pointcloud.xyz(cloud)) + at[:, :3, 3]
         np.testing.assert_allclose(pointcloud.xyz(copy.clouds[i]), expected, atol=1e-3)

@@ -4,7 +4,7 @@ give the pipeline the same points, times and grid."""
 import numpy as np
 import pytest
 
-from lidartune_ros.data import pointcloud
+from lidartune_ros.data import point_time
 
 evalio = pytest.importorskip('lidartune_ros.pipelines.evalio')
 if evalio.evalio_pipelines is None:
@@ -35,9 +35,9 @@ def _copied(points: np.ndarray) -> np.ndarray:
 def _seen(points: np.ndarray) -> tuple:
     values = {n: t.default for n, t in evalio.tunables('kiss').items()}
     pipeline = evalio.EvalioPipeline('kiss', evalio.GEOMETRY, values)
-    times, why = pointcloud.point_times(points)
+    times, why = point_time.point_times(points, STAMP)
     assert not why
-    scan = pipeline.measurement(points, pointcloud.absolute_times_ns(points, times, STAMP), STAMP)
+    scan = pipeline.measurement(points, point_time.absolute_times_ns(times, STAMP), STAMP)
     got = np.array([(p.x, p.y, p.z, p.intensity, p.t.to_nsec(), p.row, p.col)
                     for p in scan.points])
     return scan.stamp.to_nsec(), got, (pipeline.rows, pipeline.columns)

@@ -6,11 +6,12 @@ from collections import Counter
 from types import SimpleNamespace
 
 import numpy as np
+from driver_layouts import LAYOUTS, driver_message
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from lidartune_ros.config import TunerConfig, parse_config
-from lidartune_ros.data import pointcloud
+from lidartune_ros.data import point_time, pointcloud
 from lidartune_ros.errors import LidartuneError
 
 TRIED: Counter = Counter()  # inputs tried per target, for the benchmark's closing line
@@ -102,8 +103,8 @@ def test_each_config_key_alone_raises_only_config_errors(data):
 
 
 # -- PointCloud2 decoding: random fields, offsets, counts, steps, endianness, NaNs --------
-FIELD = st.builds(SimpleNamespace, name=st.sampled_from(['x', 'y', 'z', 'intensity', 't',
-                                                         'time', 'ring', 'rgb', '']),
+FIELD = st.builds(SimpleNamespace, name=st.sampled_from(['x', 'y', 'z', 'intensity', 'ring',
+                                                         'rgb', '', *point_time.TIME_FIELDS]),
                   offset=st.integers(-4, 40), datatype=st.integers(0, 10),
                   count=st.integers(0, 3))
 
@@ -125,14 +126,29 @@ def clouds(draw) -> SimpleNamespace:
                            row_step=row_step, data=data, is_bigendian=draw(st.booleans()))
 
 
+@st.composite
+def driver_clouds(draw) -> SimpleNamespace:
+    """A cloud in one of the drivers' layouts (``driver_layouts``), its bytes drawn: any
+    time values, any organisation, rows padded or not."""
+    layout = LAYOUTS[draw(st.sampled_from(sorted(LAYOUTS)))]
+    msg = driver_message(np.zeros((0,), layout.dtype), draw(st.integers(0, 2**62)))
+    height, width = draw(st.integers(1, 4)), draw(st.integers(0, 30))
+    row_step = layout.point_step * width + draw(st.sampled_from([0, 0, 4, 16]))
+    msg.height, msg.width, msg.row_step = height, width, row_step
+    msg.data = draw(st.binary(min_size=height * row_step, max_size=height * row_step))
+    return msg
+
+
 @FUZZ
-@given(clouds())
+@given(st.one_of(clouds(), driver_clouds()))
 def test_pointcloud_decoding_raises_only_our_errors(msg):
     TRIED['pointcloud'] += 1
     try:
         points = pointcloud.cloud_to_array(msg)
-        times, why = pointcloud.point_times(points)
+        stamp = int(msg.header.stamp.sec) * 10**9 if hasattr(msg, 'header') else 0
+        times, why = point_time.point_times(points, stamp)
         assert len(times) in (0, len(points)) and (why == '') == (len(times) > 0)
+        assert not len(times) or np.ptp(times) <= point_time.MAX_SWEEP_S
         xyz = pointcloud.xyz(points)
     except LidartuneError:
         return

@@ -32,7 +32,7 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 from lidartune_ros.config.schema import AugmentConfig
-from lidartune_ros.data import pointcloud
+from lidartune_ros.data import point_time, pointcloud
 from lidartune_ros.data.clouds import Clouds, LazyClouds, sweep_spans_ns
 from lidartune_ros.data.imu import IMU_MODELS
 from lidartune_ros.data.sequence import Sequence
@@ -155,7 +155,8 @@ def perturb_scan(cloud: np.ndarray, transform: np.ndarray | Callable[[np.ndarray
         cloud, xyz = cloud[keep], xyz[:, keep]
     xyz = add_range_noise(xyz, rng, cfg.range_noise)
     if callable(transform):
-        times = pointcloud.absolute_times_ns(cloud, pointcloud.point_times(cloud)[0], stamp_ns)
+        times = point_time.absolute_times_ns(point_time.point_times(cloud, stamp_ns)[0],
+                                             stamp_ns)
         moved = move_at_times(xyz, times if len(times) else np.full(len(cloud), stamp_ns),
                               transform)
     else:
@@ -163,14 +164,20 @@ def perturb_scan(cloud: np.ndarray, transform: np.ndarray | Callable[[np.ndarray
     return pointcloud.with_xyz(cloud, moved.T)
 
 
-def mirror_time(cloud: np.ndarray) -> np.ndarray:
-    """Mirror the per-point time field inside the sweep (t' = t_min + t_max - t)."""
-    name = pointcloud.time_field(cloud)
-    if name is None or not len(cloud):
-        return cloud
-    out = pointcloud.copy(cloud)
-    t = cloud[name]
-    out[name] = (t.min() + t.max()) - t
+def mirror_time(points: np.ndarray, shift_ns: int = 0) -> np.ndarray:
+    """The sweep mirrored in time (t' = t_min + t_max - t) and, for absolute times, moved by
+    ``shift_ns`` with its scan's stamp."""
+    lay = point_time.layout(points)
+    if lay is None:
+        return points
+    out = pointcloud.copy(points)
+    t = points[lay.field]
+    t = t.astype(np.int64) if t.dtype.kind in 'iu' else t  # unsigned: no wrap below 0
+    moved = t.min() + t.max() - t
+    if lay.absolute:
+        shift = lay.to_units(shift_ns * 1e-9)
+        moved = moved + (round(shift) if t.dtype.kind == 'i' else shift)
+    out[lay.field] = moved
     return out
 
 
@@ -199,10 +206,15 @@ class PerturbedClouds(LazyClouds):
 
 
 class ReversedClouds(LazyClouds):
-    """The scans in reverse order, each sweep mirrored in time."""
+    """The scans in reverse order, each sweep mirrored in time; absolute point times move
+    with their scan's stamp (by ``shifts_ns``: new stamp minus old, in the new order)."""
+
+    def __init__(self, base: Clouds, shifts_ns: np.ndarray) -> None:
+        super().__init__(base)
+        self.shifts_ns = shifts_ns
 
     def make(self, index: int) -> np.ndarray:
-        return mirror_time(self.base[len(self) - 1 - index])
+        return mirror_time(self.base[len(self) - 1 - index], int(self.shifts_ns[index]))
 
     @property
     def sweeps_ns(self) -> np.ndarray:
@@ -280,8 +292,9 @@ def reverse(seq: Sequence) -> Sequence:
         gt = Trajectory(new_stamps, seq.gt.interpolate(stamps[::-1] - shift[::-1]).poses)
     imu = None if seq.imu is None else seq.imu.mirrored(
         int(stamps[0] + stamps[-1] - np.median(shift)))
-    return replace(seq, stamps_ns=new_stamps, clouds=ReversedClouds(seq.clouds), gt=gt,
-                   imu=imu, carried=tuple(t for t in seq.carried if t.static))
+    clouds = ReversedClouds(seq.clouds, new_stamps - stamps[::-1])
+    return replace(seq, stamps_ns=new_stamps, clouds=clouds, gt=gt, imu=imu,
+                   carried=tuple(t for t in seq.carried if t.static))
 
 
 def augmented_copy(seq: Sequence, cfg: AugmentConfig, copy: int) -> Sequence:

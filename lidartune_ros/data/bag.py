@@ -12,7 +12,7 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.typesys import Stores, get_typestore
 
 from lidartune_ros.config.schema import BAG_STORAGES
-from lidartune_ros.data import pointcloud
+from lidartune_ros.data import livox, pointcloud
 from lidartune_ros.data.carried import RawTopic
 from lidartune_ros.data.clouds import CloudFile
 from lidartune_ros.data.conversions import pose_matrix, stamp_ns
@@ -25,6 +25,7 @@ from lidartune_ros.data.trajectory import Trajectory, not_increasing_at
 from lidartune_ros.errors import SequenceError
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+livox.register(TYPESTORE)
 CLOUD_TYPE = 'sensor_msgs/msg/PointCloud2'
 ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
 POSE_TYPES = (ODOMETRY_TYPE, 'geometry_msgs/msg/PoseStamped',
@@ -104,7 +105,7 @@ def read_sequence(path: Path | str, cloud_topic: str = '/points',
         check_sqlite(path)  # bag's files makes its cache anew), not at every resume
     reader = open_bag(path)
     try:
-        conns = _connections(reader, path, cloud_topic, [CLOUD_TYPE])
+        conns = _connections(reader, path, cloud_topic, [CLOUD_TYPE, *livox.CUSTOM_TYPES])
         if cached:
             clouds = CloudFile(file)
             stamps_ns, frame_id = clouds.stamps_ns, clouds.frame_id
@@ -198,8 +199,10 @@ def _decoded(reader: AnyReader, path: Path, conns: list, topic: str,
              frame: list[str]) -> Iterator[tuple[int, np.ndarray]]:
     """(stamp, points) of every scan, as it comes; ``frame[0]`` becomes its frame id."""
     i = -1
+    decode = livox.custom_to_array if conns[0].msgtype in livox.CUSTOM_TYPES else \
+        pointcloud.cloud_to_array
     for i, msg in enumerate(_messages(reader, path, conns)):
-        points = pointcloud.cloud_to_array(msg)
+        points = decode(msg)
         if not len(points):
             raise SequenceError(f'{path}: scan {i} on {topic!r} has no valid points')
         far = pointcloud.beyond(points, MAX_RANGE_M)
@@ -255,12 +258,18 @@ def read_tf_tree(reader: AnyReader, path: Path) -> TfTree:
     if not conns:
         raise SequenceError(f'{path}: no /tf or /tf_static ({TF_TYPE}) in the bag')
     for conn, _, raw in reader.messages(connections=conns):
-        for tf in reader.deserialize(raw, conn.msgtype).transforms:
-            pose = _pose(tf.transform.translation, tf.transform.rotation,
-                         f'{path}: {conn.topic} {tf.child_frame_id}')
-            tree.add(tf.header.frame_id, tf.child_frame_id, stamp_ns(tf.header.stamp), pose,
-                     TF_TOPICS[conn.topic])
+        add_transforms(tree, reader.deserialize(raw, conn.msgtype), TF_TOPICS[conn.topic],
+                       f'{path}: {conn.topic}')
     return tree
+
+
+def add_transforms(tree: TfTree, msg: Any, is_static: bool, where: str) -> None:
+    """The transforms of a tf2_msgs/TFMessage into ``tree``."""
+    for tf in msg.transforms:
+        pose = _pose(tf.transform.translation, tf.transform.rotation,
+                     f'{where} {tf.child_frame_id}')
+        tree.add(tf.header.frame_id, tf.child_frame_id, stamp_ns(tf.header.stamp), pose,
+                 is_static)
 
 
 def _pose(position: Any, q: Any, where: str) -> np.ndarray:

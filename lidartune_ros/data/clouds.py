@@ -14,7 +14,7 @@ from typing import Protocol
 
 import numpy as np
 
-from lidartune_ros.data import pointcloud
+from lidartune_ros.data.point_time import sweep_ns
 from lidartune_ros.errors import SequenceError
 
 
@@ -35,16 +35,6 @@ def _descr(dtype: np.dtype) -> list:
 def _dtype(descr: list, itemsize: int) -> np.dtype:
     return np.dtype({'names': [d[0] for d in descr], 'formats': [d[1] for d in descr],
                      'offsets': [d[2] for d in descr], 'itemsize': itemsize})
-
-
-def sweep_ns(cloud: np.ndarray) -> int:
-    """Span of the per-point time field in ns (float fields in s, integer fields in ns)."""
-    name = pointcloud.time_field(cloud)
-    if name is None or not len(cloud):
-        return 0
-    t = cloud[name]
-    span = float(t.max()) - float(t.min())
-    return int(round(span * 1e9)) if t.dtype.kind == 'f' else int(span)
 
 
 def sweep_spans_ns(clouds: Clouds) -> np.ndarray:

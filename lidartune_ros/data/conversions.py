@@ -46,3 +46,11 @@ def position_quaternion(pose: np.ndarray) -> tuple[list[float], list[float]]:
         return [float('nan')] * 3, [float('nan')] * 4
     quat = Rotation.from_matrix(pose[:3, :3]).as_quat()
     return [float(v) for v in pose[:3, 3]], [float(v) for v in quat]
+
+
+def mount_pose(xyz_rpy: list[float]) -> np.ndarray:
+    """4x4 pose of an offset [m] and roll, pitch, yaw [deg] (extrinsic x-y-z)."""
+    pose = np.eye(4)
+    pose[:3, :3] = Rotation.from_euler('xyz', xyz_rpy[3:], degrees=True).as_matrix()
+    pose[:3, 3] = xyz_rpy[:3]
+    return pose

@@ -3,7 +3,7 @@ firing time to the scan's stamp. What an odometry's deskew approximates, done ex
 
 import numpy as np
 
-from lidartune_ros.data import pointcloud
+from lidartune_ros.data import point_time, pointcloud
 from lidartune_ros.data.trajectory import Trajectory
 
 
@@ -12,10 +12,10 @@ def deskew(cloud: np.ndarray, stamp_ns: int, trajectory: Trajectory) -> np.ndarr
     absolute time (its per-point time field) by ``trajectory``'s poses, interpolated; a cloud
     without usable times comes back as it is."""
     xyz = pointcloud.xyz(cloud).astype(np.float64)
-    times, _ = pointcloud.point_times(cloud)
+    times, _ = point_time.point_times(cloud, stamp_ns)
     if not len(times):
         return xyz
-    stamps, index = np.unique(pointcloud.absolute_times_ns(cloud, times, stamp_ns),
+    stamps, index = np.unique(point_time.absolute_times_ns(times, stamp_ns),
                               return_inverse=True)
     end = trajectory.interpolate(np.array([stamp_ns])).poses[0]
     moves = (np.linalg.inv(end) @ trajectory.interpolate(stamps).poses)[index]

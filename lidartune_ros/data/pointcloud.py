@@ -15,7 +15,6 @@ from lidartune_ros.errors import SequenceError
 _DATATYPES: dict[int, str] = {1: 'i1', 2: 'u1', 3: 'i2', 4: 'u2', 5: 'i4', 6: 'u4', 7: 'f4',
                               8: 'f8'}
 _CODES = {np.dtype(v).kind + str(np.dtype(v).itemsize): k for k, v in _DATATYPES.items()}
-TIME_FIELDS = ('t', 'time', 'timestamp', 'timestamps')
 
 
 def cloud_dtype(fields: Sequence[Any], point_step: int, is_bigendian: bool) -> np.dtype:
@@ -96,33 +95,6 @@ def beyond(points: np.ndarray, range_m: float) -> tuple[int, float] | None:
     return (int(far.sum()), float(ranges.max())) if far.any() else None
 
 
-def time_field(points: np.ndarray) -> str | None:
-    """Name of the per-point time field, if the cloud has one."""
-    names = points.dtype.names or ()
-    return next((n for n in TIME_FIELDS if n in names), None)
-
-
-def point_times(points: np.ndarray) -> tuple[np.ndarray, str]:
-    """Per-point times for deskew, or an empty array and why the cloud has none usable.
-
-    Usable means one finite value per point with a span above zero: a missing, constant or
-    NaN time field would make a deskewing pipeline divide by a zero span (KISS-ICP aborts).
-    An empty array is the pipelines' own "no timestamps" path (registration without deskew).
-    """
-    name = time_field(points)
-    if name is None:
-        return np.zeros(0), 'the cloud has no per-point time field'
-    times = points[name]
-    if times.ndim != 1:
-        return np.zeros(0), f'time field {name!r} has more than one value per point'
-    times = times.astype(np.float64)
-    if not np.isfinite(times).all():
-        return np.zeros(0), f'time field {name!r} has NaN or inf values'
-    if len(times) == 0 or times.max() <= times.min():
-        return np.zeros(0), f'time field {name!r} spans no time (all values equal)'
-    return times, ''
-
-
 def copy(points: np.ndarray) -> np.ndarray:
     """A copy whose padding bytes are zero: numpy copies a structured array field by field
     and leaves the gaps between fields as they were in memory, so a scan's bytes (the
@@ -139,16 +111,3 @@ def with_xyz(points: np.ndarray, positions: np.ndarray) -> np.ndarray:
     for axis, name in enumerate('xyz'):
         out[name] = positions[:, axis]
     return out
-
-
-def absolute_times_ns(points: np.ndarray, times: np.ndarray, stamp_ns: int) -> np.ndarray:
-    """Each point's absolute time [ns] from its ``point_times`` (empty: none usable): times
-    relative to the scan's stamp (in s for a float field, ns for an integer one, as the
-    Velodyne, Ouster and Hesai drivers write them), or absolute ones, kept."""
-    if not len(times):
-        return np.zeros(0, np.int64)
-    floating = points.dtype.fields[time_field(points)][0].kind == 'f'
-    scale = 1e9 if floating else 1.0
-    if float(np.abs(times).max()) * scale > 1e15:  # absolute: after 1970-01-12
-        return np.round(times * scale).astype(np.int64)
-    return int(stamp_ns) + np.round(times * scale).astype(np.int64)

@@ -1,5 +1,5 @@
 """GenZ-LIO (the ``genz-lio`` wheel), LiDAR-inertial: the names and defaults of its YAML
-keys (``section.key``); the LiDAR-IMU extrinsic is identity."""
+keys (``section.key``); the LiDAR-IMU extrinsic where ``mount_imu`` puts it (identity until)."""
 
 import numpy as np
 from genz_lio import Config, GenZLIO
@@ -39,13 +39,23 @@ class GenZLio:
     IMU samples since the last scan go with each scan."""
 
     def __init__(self, values: dict) -> None:
-        config = Config()
-        config.max_threads = values['max_threads']
+        self.values = values
         self.period_s = 1.0 / values['preprocess.scan_rate']
-        self.lio = GenZLIO(sectioned_config(config, {k: v for k, v in values.items()
-                                                     if '.' in k}))
+        self.lio = self._lio(np.eye(4))
         self.last_pose = np.eye(4)
         self._imu: list[tuple[float, ...]] = []  # t [s], ax, ay, az, gx, gy, gz
+
+    def _lio(self, imu_to_lidar: np.ndarray) -> GenZLIO:
+        config = Config()
+        config.max_threads = self.values['max_threads']
+        config = sectioned_config(config, {k: v for k, v in self.values.items() if '.' in k})
+        lidar_in_imu = np.linalg.inv(imu_to_lidar)  # FAST-LIO's extrinsic_T, extrinsic_R
+        config.mapping.extrinsic_t = lidar_in_imu[:3, 3].copy()
+        config.mapping.extrinsic_r = lidar_in_imu[:3, :3].copy()
+        return GenZLIO(config)
+
+    def mount_imu(self, imu_to_lidar: np.ndarray) -> None:
+        self.lio = self._lio(imu_to_lidar)  # the pipeline takes it at construction only
 
     def add_imu(self, stamp_ns: int, acceleration: np.ndarray,
                 angular_velocity: np.ndarray) -> None:

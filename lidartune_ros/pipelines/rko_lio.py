@@ -1,5 +1,5 @@
 """RKO-LIO (the ``rko-lio`` wheel), LiDAR-inertial: the names and defaults of its
-``LIOConfig``; the IMU, LiDAR and base frames are taken as one (the extrinsics identity)."""
+``LIOConfig``; the base frame is the LiDAR's, the IMU where ``mount_imu`` puts it."""
 
 import numpy as np
 from rko_lio.lio import LIO, LIOConfig
@@ -35,11 +35,16 @@ class RkoLio:
     def __init__(self, values: dict) -> None:
         self.lio = LIO(LIOConfig(**values))
         self.last_pose = np.eye(4)
+        self.imu_to_lidar: np.ndarray | None = None  # None: identity
+
+    def mount_imu(self, imu_to_lidar: np.ndarray) -> None:
+        self.imu_to_lidar = None if np.allclose(imu_to_lidar, np.eye(4)) else imu_to_lidar
 
     def add_imu(self, stamp_ns: int, acceleration: np.ndarray,
                 angular_velocity: np.ndarray) -> None:
         self.lio.add_imu_measurement(acceleration=acceleration,
-                                     angular_velocity=angular_velocity, time=stamp_ns)
+                                     angular_velocity=angular_velocity, time=stamp_ns,
+                                     extrinsic_imu2base=self.imu_to_lidar)
 
     def register_scan(self, points: np.ndarray, times_ns: np.ndarray, stamp_ns: int) -> None:
         times = times_ns if len(times_ns) else np.full(len(points), stamp_ns, np.int64)

@@ -44,6 +44,9 @@ class Inertial(Protocol):
 
     last_pose: np.ndarray
 
+    def mount_imu(self, imu_to_lidar: np.ndarray) -> None:
+        """The IMU's pose in the LiDAR frame (identity until told), before any measurement."""
+
     def add_imu(self, stamp_ns: int, acceleration: np.ndarray,
                 angular_velocity: np.ndarray) -> None: ...
 

@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from lidartune_ros.data import pointcloud
+from lidartune_ros.data import point_time, pointcloud
+from lidartune_ros.data.extrinsic import imu_to_lidar
 from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.errors import NodeError
@@ -79,6 +80,9 @@ class InProcessTarget:
              progress: Progress = lambda done: None) -> ReplayResult:
         """Every scan registered in order (:meth:`register`)."""
         self.ensure_live()
+        mount = imu_to_lidar(seq) if self.pipeline.inertial else None
+        if mount is not None:
+            self.odometry.mount_imu(mount)
         self.stamps, self.poses, self.times, self._imu_done = [], [], [], 0
         for index in range(len(seq)):
             self.register(seq, index)
@@ -91,7 +95,7 @@ class InProcessTarget:
         kept, and returned. A pipeline error is a NaN pose, as the node answers it."""
         cloud, stamp = seq.clouds[index], int(seq.stamps_ns[index])
         start = time.perf_counter()
-        point_s, _ = pointcloud.point_times(cloud)
+        point_s, _ = point_time.point_times(cloud, stamp)
         try:
             if self.pipeline.inertial:
                 self._imu_done = self._register_inertial(seq, cloud, point_s, stamp,
@@ -110,7 +114,7 @@ class InProcessTarget:
     def _register_inertial(self, seq: Sequence, cloud: np.ndarray, point_s: np.ndarray,
                            stamp: int, imu_done: int) -> int:
         """The IMU messages up to the scan's end, then the scan; returns the IMU fed so far."""
-        times_ns = pointcloud.absolute_times_ns(cloud, point_s, stamp)
+        times_ns = point_time.absolute_times_ns(point_s, stamp)
         end = max(stamp, int(times_ns.max()) if len(times_ns) else stamp)
         imu = seq.imu
         if imu is not None:

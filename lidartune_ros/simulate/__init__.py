@@ -83,13 +83,15 @@ def simulate(sensor: str, scene: str, frames: int, *, trajectory: Path | str | N
              start: int = 0, seed: int = 0, name: str | None = None,
              lazy: bool = False, motion: str = 'car', from_rest_s: float = FROM_REST_S,
              imu_rate: float = 0.0,
-             imu_model: str = 'consumer-mems') -> Sequence:
+             imu_model: str = 'consumer-mems',
+             imu_mount: np.ndarray | None = None) -> Sequence:
     """Simulate ``frames`` sweeps at 10 Hz; deterministic for a seed. ``lazy``: each sweep
     is ray-cast when it is read (``lidartune simulate`` writes scan by scan), else now.
     ``motion``: a car's (standing at first, at its speed after ``from_rest_s``; 0: at
     speed from the first sweep), or a walker's (``handheld``); ``imu_rate`` > 0 adds an IMU of
-    ``imu_model`` at the LiDAR (frame ``imu``, its mount on /tf_static), from just after the
-    first sweep's start (``IMU_LEAD_NS``: the path starts there) to the last scan."""
+    ``imu_model`` at ``imu_mount`` (its pose in the LiDAR frame; None: the LiDAR's origin and
+    axes), frame ``imu``, its mount on /tf_static, from just after the first sweep's start
+    (``IMU_LEAD_NS``: the path starts there) to the last scan."""
     if sensor not in SCANNERS:
         raise ValueError(f'sensor must be one of {", ".join(SCANNERS)}, but got {sensor!r}')
     if scene not in SCENES:
@@ -121,10 +123,12 @@ def simulate(sensor: str, scene: str, frames: int, *, trajectory: Path | str | N
     gt = Trajectory(stamps, sensor_poses(path, world, ends))
     imu, carried = None, ()
     if imu_rate:
+        mount = np.eye(4) if imu_mount is None else np.asarray(imu_mount, dtype=np.float64)
         imu = simulate_imu(lambda t: sensor_poses(path, world, t),
                            stamps[0] - round(scanner.period_s * 1e9) + IMU_LEAD_NS, stamps[-1],
                            imu_rate,
-                           IMU_MODELS[imu_model], np.random.default_rng([seed, 0x494D55, 1]))
-        carried = (static_transform('lidar', IMU_FRAME, np.eye(4), int(stamps[0])),)
+                           IMU_MODELS[imu_model], np.random.default_rng([seed, 0x494D55, 1]),
+                           imu_to_lidar=mount)
+        carried = (static_transform('lidar', IMU_FRAME, mount, int(stamps[0])),)
     return Sequence(name or f'{sensor}_{scene}_{seed}', stamps,
                     clouds if lazy else tuple(clouds), 'lidar', gt, imu, carried)

@@ -13,7 +13,8 @@ pipeline, then the scan.
 """
 
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from types import SimpleNamespace
 
 import numpy as np
 import rclpy
@@ -31,8 +32,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, PointCloud2
 from std_srvs.srv import Trigger
 
-from lidartune_ros.data import pointcloud
-from lidartune_ros.data.conversions import stamp_ns
+from lidartune_ros.data import point_time, pointcloud
+from lidartune_ros.data.conversions import pose_matrix, stamp_ns
 from lidartune_ros.errors import SequenceError
 from lidartune_ros.pipelines.spec import Inertial, LidarOdometry, Pipeline, Tunable
 from lidartune_ros.ros.messages import imu_from_msg, to_odometry_msg
@@ -40,6 +41,19 @@ from lidartune_ros.ros.nodes.imu_gate import ImuGate
 
 FRAMES = {'base_frame': '', 'lidar_odom_frame': 'odom_lidar'}
 IMU_QUEUE = 5000  # IMU messages the node holds: seconds at 1 kHz
+
+
+IDENTITY_MOUNT = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+
+
+def _mount(value: Sequence[float]) -> np.ndarray | None:
+    """The 4x4 pose of ``imu_to_lidar`` (x y z qx qy qz qw); None for a bad one."""
+    value = list(value)
+    if len(value) != 7 or abs(float(np.linalg.norm(value[3:])) - 1.0) > 1e-3:
+        return None
+    x, y, z, qx, qy, qz, qw = value
+    return pose_matrix(SimpleNamespace(x=x, y=y, z=z),
+                       SimpleNamespace(x=qx, y=qy, z=qz, w=qw))
 
 
 def descriptor(name: str, spec: Tunable) -> ParameterDescriptor:
@@ -74,6 +88,9 @@ class OdometryNode(Node):
             self.declare_parameter(param, default, ParameterDescriptor(read_only=True))
         for param in ('position_covariance', 'orientation_covariance'):  # reported, not tuned
             self.declare_parameter(param, 0.1, ParameterDescriptor(read_only=True))
+        if pipeline.inertial:  # the IMU's pose in the LiDAR frame, applied at each reset
+            self.declare_parameter('imu_to_lidar', IDENTITY_MOUNT, ParameterDescriptor(
+                description='the IMU\'s pose in the LiDAR frame: x y z [m] qx qy qz qw'))
         self.declare_parameter('qos_depth', 10, ParameterDescriptor(read_only=True))
         self.declare_parameter('qos_reliable', True, ParameterDescriptor(read_only=True))
         self.add_on_set_parameters_callback(self._validate)
@@ -97,13 +114,25 @@ class OdometryNode(Node):
         return {name: self.get_parameter(name).value for name in self.pipeline.tunables}
 
     def _build(self) -> LidarOdometry | Inertial:
-        return self.pipeline.build(self._values())
+        odometry = self.pipeline.build(self._values())
+        if self.pipeline.inertial:
+            value = self.get_parameter('imu_to_lidar').value
+            mount = _mount(value)
+            if mount is None:  # a start-up override is not validated
+                self.get_logger().error(f'imu_to_lidar: x y z qx qy qz qw with a unit '
+                                        f'quaternion, got {list(value)}: taking identity')
+            odometry.mount_imu(np.eye(4) if mount is None else mount)
+        return odometry
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
         values = self._values()
         for param in params:
             if param.name in self.pipeline.tunables:
                 values[param.name] = param.value
+            elif param.name == 'imu_to_lidar' and _mount(param.value) is None:
+                return SetParametersResult(successful=False, reason=(
+                    f'imu_to_lidar: x y z qx qy qz qw with a unit quaternion, got '
+                    f'{list(param.value)}'))
         reason = self.pipeline.refusal(values)
         return SetParametersResult(successful=not reason, reason=reason)
 
@@ -119,7 +148,8 @@ class OdometryNode(Node):
         except SequenceError as err:
             self.get_logger().error(f'dropping cloud: {err}')
             return
-        stamps, unusable = pointcloud.point_times(points)
+        stamp = stamp_ns(msg.header.stamp)
+        stamps, unusable = point_time.point_times(points, stamp)
         if unusable and not self._warned_no_times:
             self.get_logger().warning(f'{unusable}: registering without deskew')
             self._warned_no_times = True
@@ -127,8 +157,7 @@ class OdometryNode(Node):
             self._answer(msg, lambda: self._odometry.register_frame(pointcloud.xyz(points),
                                                                     stamps))
             return
-        stamp = stamp_ns(msg.header.stamp)
-        times = pointcloud.absolute_times_ns(points, stamps, stamp)
+        times = point_time.absolute_times_ns(stamps, stamp)
         self._gate.add_scan(max(stamp, int(times.max()) if len(times) else stamp),
                             (msg, points, times, stamp))
         self._take_imu()
