@@ -64,7 +64,8 @@ def _actions(command: str) -> list[argparse.Action]:
 
 def _value(action: argparse.Action) -> st.SearchStrategy[str]:
     if action.choices:
-        return st.one_of(st.sampled_from(list(action.choices)), st.sampled_from(['', 'nope']))
+        return st.one_of(st.sampled_from([str(c) for c in action.choices]),
+                         st.sampled_from(['', 'nope']))
     if action.type in NUMBERS:
         return st.sampled_from(NUMBERS[action.type])
     files = st.sampled_from(['bag', 'tum', 'empty', 'text', 'binary', 'kitti', 'missing',

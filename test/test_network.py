@@ -68,8 +68,20 @@ def test_domains_in_use_from_the_hosts_udp_ports(tmp_path):
         f'   {i}: 0100007F:{port:04X} 00000000:0000 07\n' for i, port in enumerate(ports)))
     assert domains_in_use([table]) == {7, 40}
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:  # this host's own table
-        sock.bind(('127.0.0.1', PORT_BASE + DOMAIN_GAIN * 33 + 11))
-        assert 33 in domains_in_use()
+        domain = _bind_in_a_free_domain(sock)
+        assert domain in domains_in_use()
+
+
+def _bind_in_a_free_domain(sock: socket.socket) -> int:
+    """Bind ``sock`` to a port of the first domain from 33 on whose port is free (tests
+    beside this one hold domains of their own)."""
+    for domain in range(33, MAX_DOMAIN_ID + 1):
+        try:
+            sock.bind(('127.0.0.1', PORT_BASE + DOMAIN_GAIN * domain + 11))
+        except OSError:
+            continue
+        return domain
+    raise AssertionError('no free domain port to bind')
 
 
 def test_leases_differ_skip_0_the_users_and_busy_domains_and_come_back(tmp_path):

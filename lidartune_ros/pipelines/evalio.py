@@ -85,6 +85,10 @@ class EvalioPipeline:
         self.pipe = None
         self.last_pose = np.eye(4)
         self._imu: list = []  # before the pipeline exists
+        self.lidar_in_imu = np.eye(4)  # evalio's imu_T_lidar
+
+    def mount_imu(self, imu_to_lidar: np.ndarray) -> None:
+        self.lidar_in_imu = np.linalg.inv(imu_to_lidar)
 
     def _start(self, rows: int, columns: int) -> None:
         g = self.geometry
@@ -94,7 +98,7 @@ class EvalioPipeline:
             num_rows=g['lidar.num_rows'] or rows, num_columns=g['lidar.num_columns'] or columns,
             min_range=g['lidar.min_range'], max_range=g['lidar.max_range'],
             rate=g['lidar.rate']))
-        pipe.set_imu_T_lidar(SE3.identity())
+        pipe.set_imu_T_lidar(SE3.from_mat(self.lidar_in_imu))
         pipe.set_params(self.values)  # the full dict: partial ones break CT-ICP and LIO-SAM
         pipe.initialize()
         self.pipe, self.rows = pipe, g['lidar.num_rows'] or rows

@@ -45,7 +45,8 @@ class Inertial(Protocol):
     last_pose: np.ndarray
 
     def mount_imu(self, imu_to_lidar: np.ndarray) -> None:
-        """The IMU's pose in the LiDAR frame (identity until told), before any measurement."""
+        """The IMU's pose in the LiDAR frame, before any measurement; called only for a mount
+        other than identity (a pipeline without the method takes the IMU at the LiDAR)."""
 
     def add_imu(self, stamp_ns: int, acceleration: np.ndarray,
                 angular_velocity: np.ndarray) -> None: ...

@@ -55,6 +55,9 @@ class InProcessTarget:
         """A fresh pipeline (an empty map) with the values set."""
         self.odometry = self.pipeline.build(dict(self.values))
 
+    def has_reset(self) -> bool:
+        return True
+
     def start(self, values: Mapping[str, Any] | None = None) -> None:
         self.set(values or {})
         self.reset()
@@ -81,7 +84,7 @@ class InProcessTarget:
         """Every scan registered in order (:meth:`register`)."""
         self.ensure_live()
         mount = imu_to_lidar(seq) if self.pipeline.inertial else None
-        if mount is not None:
+        if mount is not None and not np.allclose(mount, np.eye(4)):  # else: as built
             self.odometry.mount_imu(mount)
         self.stamps, self.poses, self.times, self._imu_done = [], [], [], 0
         for index in range(len(seq)):

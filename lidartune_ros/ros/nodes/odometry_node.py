@@ -121,7 +121,8 @@ class OdometryNode(Node):
             if mount is None:  # a start-up override is not validated
                 self.get_logger().error(f'imu_to_lidar: x y z qx qy qz qw with a unit '
                                         f'quaternion, got {list(value)}: taking identity')
-            odometry.mount_imu(np.eye(4) if mount is None else mount)
+            if mount is not None and not np.allclose(mount, np.eye(4)):  # else: as built
+                odometry.mount_imu(mount)
         return odometry
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
