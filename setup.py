@@ -26,6 +26,8 @@ setup(
         (f'share/{PACKAGE}/config', sorted(str(p) for p in Path('config').glob('*.*'))),
         (f'share/{PACKAGE}/config/spaces',
          sorted(str(p) for p in Path('config/spaces').glob('*.yaml'))),
+        (f'share/{PACKAGE}/config/targets',
+         sorted(str(p) for p in Path('config/targets').glob('*.yaml'))),
         (f'share/{PACKAGE}/launch', sorted(str(p) for p in Path('launch').glob('*.launch.py'))),
     ],
     python_requires='>=3.10',

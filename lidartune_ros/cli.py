@@ -141,7 +141,7 @@ def _auto_config(args: argparse.Namespace) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     name = args.node.strip('/').replace('/', '_')
     cfg = {'study': {'name': f'auto_{name}', 'n_trials': args.n_trials or 32},
-           'target': {'node': args.node, 'mode': 'live', 'input_topic': args.input_topic,
+           'target': {'node': args.node, 'mode': 'auto', 'input_topic': args.input_topic,
                       'odom_topic': args.odom_topic},
            'parameters': 'auto', 'auto_space': {'only': args.only, 'exclude': args.exclude,
                                                    'full_range': args.full_range},

@@ -72,6 +72,9 @@ class TargetPort(Protocol):
 
     def reset(self) -> None: ...
 
+    def has_reset(self) -> bool:
+        """Whether the running node offers its reset service (live mode needs it)."""
+
     def alive(self) -> bool: ...
 
     def death_note(self) -> str:

@@ -184,3 +184,33 @@ def test_a_lidar_inertial_node_is_tuned_on_lidar_and_imu(tmp_path, imu_seq):
     assert [t['state'] for t in trials] == ['COMPLETE'] * 3
     assert float(trials[0]['voxel_size']) == 1.0  # RKO-LIO's default first
     assert 'IMU message came after' not in (out / 'node.log').read_text()
+
+
+def _without_reset(config: Path, mode: str) -> Path:
+    """The config's node taken for one without a reset service (its service name moved)."""
+    data = yaml.safe_load(config.read_text())
+    data['target'] = {**data['target'], 'mode': mode, 'reset_service': '/no_such/reset'}
+    config.write_text(yaml.safe_dump(data))
+    return config
+
+
+@pytest.mark.slow
+def test_auto_mode_respawns_a_node_without_reset(tmp_path, small_bag, test_bag):
+    config = _without_reset(_config(tmp_path, small_bag, test_bag, 'respawn', 2), 'auto')
+    out = tmp_path / 'out'
+    result = cli('tune', str(config), '--out', str(out), timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert 'target.mode auto: respawn' in result.stderr
+    assert [t['state'] for t in _trials(out)] == ['COMPLETE'] * 2
+
+
+def test_live_mode_against_a_node_without_reset_stops_at_start_naming_respawn(tmp_path,
+                                                                             small_bag,
+                                                                             test_bag):
+    config = _without_reset(_config(tmp_path, small_bag, test_bag, 'respawn', 2), 'live')
+    out = tmp_path / 'out'
+    result = cli('tune', str(config), '--out', str(out), timeout=300)
+    assert result.returncode == 2, result.stderr[-3000:]
+    last = result.stderr.strip().splitlines()[-1]
+    assert 'offers no reset service' in last and 'target.mode: respawn' in last
+    assert not (out / 'trials.csv').exists()

@@ -112,7 +112,8 @@ class AugmentConfig:
 @dataclass(frozen=True)
 class TargetConfig:
     node: str = '/kiss_icp_node'
-    mode: str = 'live'              # live | respawn | inprocess (target.pipeline, no ROS node)
+    mode: str = 'auto'              # auto (live with ~/reset, else respawn) | live | respawn
+    #                                 | inprocess (target.pipeline, no ROS node)
     pipeline: str = ''              # inprocess: kiss | genz | genz_lio | rko_lio | evalio:NAME
     #                                 | module:attribute (a lidartune_ros.pipelines.Pipeline)
     command: list[str] = field(default_factory=list)
@@ -228,7 +229,7 @@ class TunerConfig:
 
 
 CHOICES = {'study.sampler.type': ('tpe', 'random', 'gp', 'auto'),
-           'target.mode': ('live', 'respawn', 'inprocess'),
+           'target.mode': ('auto', 'live', 'respawn', 'inprocess'),
            'target.network': NETWORK_MODES,
            'data.ground_truth.format': ('tum', 'kitti'),
            'objective.metric': ('kitti', 'rpe', 'ape', 'drift'),

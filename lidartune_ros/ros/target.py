@@ -254,6 +254,9 @@ class Target:
         if not result.successful:
             raise NodeError(f'{self.name} rejected {dict(values)}: {result.reason}')
 
+    def has_reset(self) -> bool:
+        return self.reset_client.wait_for_service(timeout_sec=DISCOVERY_S)
+
     def reset(self) -> None:
         if not self.reset_client.wait_for_service(timeout_sec=5.0):
             raise NodeError(f'{self.reset_client.srv_name}: reset service not available')

@@ -3,6 +3,7 @@ state) and ``replay.mode`` (how a sequence's scans go into it), one factory each
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -12,6 +13,8 @@ from lidartune_ros.ports import PlayerPort, Progress, ReplayResult, TargetPort
 
 if TYPE_CHECKING:
     from lidartune_ros.data.sequence import Sequence
+
+LOG = logging.getLogger('lidartune')
 
 
 class TargetMode(Protocol):
@@ -31,6 +34,10 @@ class LiveMode:
 
     def begin(self, target: TargetPort) -> None:
         target.ensure_live()
+        if not target.has_reset():
+            raise NodeError(f'{target.name} offers no reset service (~/reset, a '
+                            f'std_srvs/Trigger; or target.reset_service), which live mode needs '
+                            f'to clear its map between runs: use target.mode: respawn (or auto)')
 
     def prepare(self, target: TargetPort, values: Mapping[str, Any]) -> None:
         target.ensure_live()
@@ -57,7 +64,35 @@ class RespawnMode:
         target.verify(values)
 
 
+class AutoMode:
+    """``auto``: live when the node offers its reset service, else respawn (a node that reads
+    its parameters only at start-up, as the upstream C++ ones); chosen once the node is up."""
+
+    def __init__(self, cfg: TargetConfig) -> None:
+        self.cfg = cfg
+        self.chosen: TargetMode | None = None
+
+    def begin(self, target: TargetPort) -> None:
+        target.ensure_live()
+        if target.has_reset():
+            self.chosen = LiveMode(restartable=bool(self.cfg.command))
+        elif self.cfg.command:
+            self.chosen = RespawnMode()
+        else:
+            raise NodeError(f'{target.name} offers no reset service (~/reset) and '
+                            f'target.command is empty: give the command that starts the node '
+                            f'(each run then starts it anew), or a node with ~/reset')
+        LOG.info('target.mode auto: %s (%s)', 'live' if isinstance(self.chosen, LiveMode)
+                 else 'respawn', 'the node resets' if isinstance(self.chosen, LiveMode)
+                 else 'the node has no reset service: a fresh node per run')
+        self.chosen.begin(target)
+
+    def prepare(self, target: TargetPort, values: Mapping[str, Any]) -> None:
+        self.chosen.prepare(target, values)
+
+
 TARGET_MODES: dict[str, Callable[[TargetConfig], TargetMode]] = {
+    'auto': AutoMode,
     'live': lambda cfg: LiveMode(restartable=bool(cfg.command)),
     'respawn': lambda cfg: RespawnMode(),
     'inprocess': lambda cfg: LiveMode(restartable=False),  # set, then a fresh pipeline
