@@ -1,8 +1,8 @@
 """LiDAR data augmentation (Koide et al. 2021, plus safer large perturbations).
 
 Pure functions of an ``np.random.Generator``: range noise along each ray, reversed frame
-order, the optional point dropout, azimuth sector erasing, beam decimation, range cap and
-crop box, and one of four models (``augmentation.model``):
+order (:mod:`.reversal`), the optional point dropout, azimuth sector erasing, beam
+decimation, range cap and crop box, and one of four models (``augmentation.model``):
 
 - ``paper``: a random rigid transform per frame (cloud' = T * cloud, GT' = GT * T^-1).
 - ``smooth``: a band-limited random SE(3) trajectory delta(t) (knots every
@@ -35,6 +35,7 @@ from lidartune_ros.config.schema import AugmentConfig
 from lidartune_ros.data import point_time, pointcloud
 from lidartune_ros.data.clouds import Clouds, LazyClouds, sweep_spans_ns
 from lidartune_ros.data.imu import IMU_MODELS
+from lidartune_ros.data.reversal import reverse
 from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.errors import ConfigError
@@ -164,23 +165,6 @@ def perturb_scan(cloud: np.ndarray, transform: np.ndarray | Callable[[np.ndarray
     return pointcloud.with_xyz(cloud, moved.T)
 
 
-def mirror_time(points: np.ndarray, shift_ns: int = 0) -> np.ndarray:
-    """The sweep mirrored in time (t' = t_min + t_max - t) and, for absolute times, moved by
-    ``shift_ns`` with its scan's stamp."""
-    lay = point_time.layout(points)
-    if lay is None:
-        return points
-    out = pointcloud.copy(points)
-    t = points[lay.field]
-    t = t.astype(np.int64) if t.dtype.kind in 'iu' else t  # unsigned: no wrap below 0
-    moved = t.min() + t.max() - t
-    if lay.absolute:
-        shift = lay.to_units(shift_ns * 1e-9)
-        moved = moved + (round(shift) if t.dtype.kind == 'i' else shift)
-    out[lay.field] = moved
-    return out
-
-
 class PerturbedClouds(LazyClouds):
     """An augmented copy's scans: scan ``i`` of copy ``key`` is the same in every trial and
     every worker (its generator is seeded by the key and ``i``). ``transforms``: one per
@@ -203,22 +187,6 @@ class PerturbedClouds(LazyClouds):
     def sweeps_ns(self) -> np.ndarray:
         """The base's sweep spans: perturbing changes no sweep's length."""
         return sweep_spans_ns(self.base)
-
-
-class ReversedClouds(LazyClouds):
-    """The scans in reverse order, each sweep mirrored in time; absolute point times move
-    with their scan's stamp (by ``shifts_ns``: new stamp minus old, in the new order)."""
-
-    def __init__(self, base: Clouds, shifts_ns: np.ndarray) -> None:
-        super().__init__(base)
-        self.shifts_ns = shifts_ns
-
-    def make(self, index: int) -> np.ndarray:
-        return mirror_time(self.base[len(self) - 1 - index], int(self.shifts_ns[index]))
-
-    @property
-    def sweeps_ns(self) -> np.ndarray:
-        return sweep_spans_ns(self.base)[::-1]
 
 
 def domain_config(seq: Sequence, cfg: AugmentConfig, rng: np.random.Generator
@@ -274,27 +242,6 @@ def perturb(seq: Sequence, cfg: AugmentConfig, copy: int) -> Sequence:
         imu = imu.with_noise(rng, cfg.imu_noise_scale * gyro, cfg.imu_noise_scale * accel)
     return replace(seq, clouds=PerturbedClouds(seq.clouds, cfg, key, transforms, stamps),
                    gt=gt, imu=imu)
-
-
-def reverse(seq: Sequence) -> Sequence:
-    """Frames in reverse order, stamps still increasing, sweeps mirrored in time.
-
-    The deskew reference of a mirrored sweep is its former start, so ground truth is
-    re-sampled a sweep earlier on the original trajectory (extrapolated before its start).
-    The IMU is mirrored as the points are (time ``t -> first + last - sweep - t``); other
-    carried topics cannot be played backwards and are left out, but /tf_static.
-    """
-    stamps = seq.stamps_ns
-    new_stamps = stamps[0] + stamps[-1] - stamps[::-1]
-    shift = sweep_spans_ns(seq.clouds) if seq.gt is not None or seq.imu is not None else None
-    gt = None
-    if seq.gt is not None:
-        gt = Trajectory(new_stamps, seq.gt.interpolate(stamps[::-1] - shift[::-1]).poses)
-    imu = None if seq.imu is None else seq.imu.mirrored(
-        int(stamps[0] + stamps[-1] - np.median(shift)))
-    clouds = ReversedClouds(seq.clouds, new_stamps - stamps[::-1])
-    return replace(seq, stamps_ns=new_stamps, clouds=clouds, gt=gt, imu=imu,
-                   carried=tuple(t for t in seq.carried if t.static))
 
 
 def augmented_copy(seq: Sequence, cfg: AugmentConfig, copy: int) -> Sequence:

@@ -15,12 +15,12 @@ from lidartune_ros.config.schema import BAG_STORAGES
 from lidartune_ros.data import livox, pointcloud
 from lidartune_ros.data.carried import RawTopic
 from lidartune_ros.data.clouds import CloudFile
-from lidartune_ros.data.conversions import pose_matrix, stamp_ns
+from lidartune_ros.data.conversions import checked_pose, stamp_ns
 from lidartune_ros.data.ground_truth import GroundTruthSource, read_gt_file
 from lidartune_ros.data.imu import IMU_TYPE, Imu
 from lidartune_ros.data.integrity import check_sqlite, sqlite_path_ok
 from lidartune_ros.data.sequence import Sequence, gt_at_scans
-from lidartune_ros.data.tf_tree import TfTree
+from lidartune_ros.data.tf_tree import TfTree, add_transforms
 from lidartune_ros.data.trajectory import Trajectory, not_increasing_at
 from lidartune_ros.errors import SequenceError
 
@@ -263,22 +263,6 @@ def read_tf_tree(reader: AnyReader, path: Path) -> TfTree:
     return tree
 
 
-def add_transforms(tree: TfTree, msg: Any, is_static: bool, where: str) -> None:
-    """The transforms of a tf2_msgs/TFMessage into ``tree``."""
-    for tf in msg.transforms:
-        pose = _pose(tf.transform.translation, tf.transform.rotation,
-                     f'{where} {tf.child_frame_id}')
-        tree.add(tf.header.frame_id, tf.child_frame_id, stamp_ns(tf.header.stamp), pose,
-                 is_static)
-
-
-def _pose(position: Any, q: Any, where: str) -> np.ndarray:
-    pose = pose_matrix(position, q)
-    if pose is None:
-        raise SequenceError(f'{where}: invalid quaternion {[q.x, q.y, q.z, q.w]}')
-    return pose
-
-
 def read_trajectory(path: Path | str, topic: str) -> Trajectory:
     """Read poses (Odometry or PoseStamped) on ``topic`` of a bag as a trajectory.
 
@@ -301,7 +285,7 @@ def _read_gt_topic(reader: AnyReader, path: Path, topic: str) -> tuple[Trajector
     for msg in _messages(reader, path, _connections(reader, path, topic, POSE_TYPES)):
         pose = msg.pose.pose if hasattr(msg.pose, 'pose') else msg.pose
         stamps.append(stamp_ns(msg.header.stamp))
-        poses.append(_pose(pose.position, pose.orientation, f'{path}: {topic}'))
+        poses.append(checked_pose(pose.position, pose.orientation, f'{path}: {topic}'))
         child = getattr(msg, 'child_frame_id', '') or child
     if not poses:
         raise SequenceError(f'{path}: ground-truth topic {topic!r} has no messages')

@@ -6,6 +6,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from lidartune_ros.errors import SequenceError
+
 NS = 1_000_000_000
 
 
@@ -37,6 +39,15 @@ def pose_matrix(position: Any, orientation: Any) -> np.ndarray | None:
     out[:3, :3] = rot
     out[:3, 3] = position.x, position.y, position.z
     return out
+
+
+def checked_pose(position: Any, orientation: Any, where: str) -> np.ndarray:
+    """:func:`pose_matrix`, or a SequenceError naming ``where`` for a bad quaternion."""
+    pose = pose_matrix(position, orientation)
+    if pose is None:
+        q = orientation
+        raise SequenceError(f'{where}: invalid quaternion {[q.x, q.y, q.z, q.w]}')
+    return pose
 
 
 def position_quaternion(pose: np.ndarray) -> tuple[list[float], list[float]]:

@@ -6,9 +6,11 @@ the tuner needs only one lookup of a whole trajectory: the edges composed along 
 
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
+from lidartune_ros.data.conversions import checked_pose, stamp_ns
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.errors import SequenceError
 
@@ -88,3 +90,12 @@ def _trajectory(samples: list[tuple[int, np.ndarray]]) -> Trajectory:
     """Samples sorted by stamp, a repeated stamp kept once (the last one)."""
     by_stamp = dict(sorted(samples, key=lambda s: s[0]))
     return Trajectory(np.array(list(by_stamp), dtype=np.int64), np.array(list(by_stamp.values())))
+
+
+def add_transforms(tree: TfTree, msg: Any, is_static: bool, where: str) -> None:
+    """The transforms of a tf2_msgs/TFMessage into ``tree``."""
+    for tf in msg.transforms:
+        pose = checked_pose(tf.transform.translation, tf.transform.rotation,
+                            f'{where} {tf.child_frame_id}')
+        tree.add(tf.header.frame_id, tf.child_frame_id, stamp_ns(tf.header.stamp), pose,
+                 is_static)

@@ -41,6 +41,7 @@ from lidartune_ros.ros.nodes.imu_gate import ImuGate
 
 FRAMES = {'base_frame': '', 'lidar_odom_frame': 'odom_lidar'}
 IMU_QUEUE = 5000  # IMU messages the node holds: seconds at 1 kHz
+SHUTDOWN_POLL_S = 0.5  # the longest a stopped node keeps spinning
 
 
 IDENTITY_MOUNT = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
@@ -233,7 +234,10 @@ def spin(make_node: Callable[[], Node], argv: list[str]) -> int:
     rclpy.init(args=argv)
     node = make_node()
     try:
-        rclpy.spin(node)
+        # not rclpy.spin: a SIGTERM's wake-up of the executor can be lost (seen: a node still
+        # waiting 30 s after it), and spinning in turns sees the shut-down context instead
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=SHUTDOWN_POLL_S)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
