@@ -38,6 +38,7 @@ def test_a_custom_msg_bag_reads_as_points_with_their_firing_times(tmp_path, walk
         assert times.min() == 0.0  # the stamp is the timebase: the first point's time
 
 
+@pytest.mark.slow
 def test_a_custom_msg_bag_tunes_end_to_end(tmp_path, walk):
     train = write_custom_bag(tmp_path / 'train', walk)
     test = write_custom_bag(tmp_path / 'test', walk)
