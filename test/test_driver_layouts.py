@@ -126,3 +126,44 @@ def test_reversed_copies_mirror_each_layouts_times_about_their_new_stamps(tmp_pa
         after, why = point_time.point_times(rev.clouds[i], int(rev.stamps_ns[i]))
         assert why == ''
         np.testing.assert_allclose(after, before.min() + before.max() - before, atol=1e-6)
+
+
+_ROS_ARGS = ['--ros-args', '-r', 'pointcloud_topic:=/points']
+NODES = {  # pipeline: its node, command (one thread: reproducible), odometry, in-process values
+    'kiss': ('/kiss_icp_node',
+             ['lidartune', 'kiss-icp-node', *_ROS_ARGS, '-p', 'registration.max_num_threads:=1',
+              '-p', 'data.deskew:=true'],
+             '/kiss/odometry', {'registration.max_num_threads': 1, 'data.deskew': True}),
+    'rko_lio': ('/rko_lio_node',
+                ['lidartune', 'rko-lio-node', *_ROS_ARGS, '-r', 'imu_topic:=/imu',
+                 '-p', 'max_num_threads:=1', '-p', 'deskew:=true'],
+                '/rko_lio/odometry', {'max_num_threads': 1, 'deskew': True}),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('pipeline', sorted(NODES))
+def test_each_layout_through_the_bundled_node_is_the_in_process_trajectory(
+        tmp_path, walk, ros_node, pipeline):
+    """One started node, every driver's layout replayed through it with deskew on: the
+    node's trajectory is the pipeline's in process on the same bag (the node decodes the
+    layout itself)."""
+    from lidartune_ros.config import TargetConfig
+    from lidartune_ros.ros.environment import ros_environment
+    from lidartune_ros.ros.replay import LockstepPlayer
+    from lidartune_ros.ros.target import Target
+    name, command, odom, values = NODES[pipeline]
+    target = Target(ros_node, TargetConfig(node=name, odom_topic=odom, command=command),
+                    ros_environment(), tmp_path)
+    target.start()
+    try:
+        player = LockstepPlayer(ros_node, '/points', odom, scan_timeout_s=10.0)
+        for driver, layout in LAYOUTS.items():
+            seq = read_sequence(write_driver_bag(tmp_path / driver, walk, layout), carry='all')
+            target.reset()
+            got = player.play(seq, alive=target.alive).trajectory.poses
+            own = replay_in_process(pipeline_for(pipeline), seq, values).trajectory.poses
+            assert got.shape == own.shape, driver
+            assert np.abs(got[:, :3, 3] - own[:, :3, 3]).max() < 1e-6, driver
+    finally:
+        target.stop()

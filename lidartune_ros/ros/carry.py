@@ -66,8 +66,6 @@ class Carrier:
                                       lambda k, p=raw.payloads: p[k]))
         self._clock = self._publisher(Clock, '/clock', QOS) if clock else None
         self._due = [due_counts(stamps, seq.stamps_ns) for _, stamps, _ in self._streams]
-        if seq.imu is not None:  # and the IMU message after each scan's stamp: it closes the
-            self._due[0] = np.minimum(self._due[0] + 1, len(seq.imu))  # scan, as LIO waits
         self._sent = [0] * len(self._streams)
 
     def _publisher(self, cls: type, topic: str, qos: QoSProfile):
@@ -83,11 +81,16 @@ class Carrier:
             for payload in payloads:
                 pub.publish(payload)
 
-    def before_scan(self, index: int) -> None:
+    def before_scan(self, index: int, end_ns: int | None = None) -> None:
         """Send what is stamped up to scan ``index`` and not sent yet, and tick /clock to
-        the scan's stamp."""
+        the scan's stamp; the IMU up to the sweep's end ``end_ns`` (a driver may stamp its
+        start) and the message after it, which closes the scan for a LIO node."""
         for s, (pub, _, message) in enumerate(self._streams):
             upto = int(self._due[s][index])
+            if s == 0 and self.seq.imu is not None:
+                end = max(int(self.seq.stamps_ns[index]), end_ns or 0)
+                upto = min(int(np.searchsorted(self.seq.imu.stamps_ns, end, side='right')) + 1,
+                           len(self.seq.imu))
             for k in range(self._sent[s], upto):
                 pub.publish(message(k))
             self._sent[s] = max(self._sent[s], upto)

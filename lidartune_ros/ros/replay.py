@@ -10,6 +10,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 
+from lidartune_ros.data import point_time
 from lidartune_ros.data.conversions import stamp_ns
 from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.trajectory import Trajectory
@@ -88,12 +89,12 @@ class LockstepPlayer:
         sent: set[int] = set()
         start, first = time.perf_counter(), int(seq.stamps_ns[0])
         for index, stamp in enumerate(seq.stamps_ns):
-            msg = cloud_message(seq, index)  # built before its time comes
+            msg, end = cloud_message(seq, index)  # built before its time comes
             due = start + (int(stamp) - first) * 1e-9 / rate
             self._spin_until(lambda d=due: time.perf_counter() >= d, 3600.0)
             if not alive():
                 raise ReplayError('node died')
-            carrier.before_scan(index)
+            carrier.before_scan(index, end)
             self.pub.publish(msg)
             sent.add(int(stamp))
             self._told(progress, len(sent), lambda: sent, alive)
@@ -128,8 +129,8 @@ class LockstepPlayer:
         last = time.perf_counter()
         for k, stamp in enumerate(stamps):
             while sent < min(k + window, len(stamps)):
-                msg = cloud_message(seq, sent)
-                carrier.before_scan(sent)
+                msg, end = cloud_message(seq, sent)
+                carrier.before_scan(sent, end)
                 self.pub.publish(msg)
                 sent += 1
             got = self._spin_until(lambda s=stamp: s in self._received or not alive(),
@@ -203,7 +204,11 @@ def _topic_hint(verb: str, topics: list[tuple[str, list[str]]], msgtype: str, ou
     return f'the node {verb} no {msgtype} topic (only {listed})'
 
 
-def cloud_message(seq: Sequence, index: int) -> PointCloud2:
-    """Scan ``index`` of ``seq`` as a PointCloud2, read and built as it is sent: a sequence
-    of any length replays in the memory of the scans in flight."""
-    return to_cloud_msg(seq.clouds[index], int(seq.stamps_ns[index]), seq.frame_id)
+def cloud_message(seq: Sequence, index: int) -> tuple[PointCloud2, int]:
+    """Scan ``index`` of ``seq`` as a PointCloud2, read and built as it is sent (a sequence
+    of any length replays in the memory of the scans in flight), and its sweep's end [ns]:
+    its last point's time, or its stamp."""
+    cloud, stamp = seq.clouds[index], int(seq.stamps_ns[index])
+    times, _ = point_time.point_times(cloud, stamp)
+    end = stamp + max(0, round(float(times.max()) * 1e9)) if len(times) else stamp
+    return to_cloud_msg(cloud, stamp, seq.frame_id), end
