@@ -112,7 +112,12 @@ def test_tune_auto_against_a_running_node(tmp_path, small_bag):
                      '--n-trials', '3', '--only', 'mapping.*', '--out', str(out), timeout=300)
     finally:
         node.terminate()
-        node.wait(30)  # a loaded machine: its ROS shutdown can take seconds
+        try:
+            node.wait(30)  # a loaded machine: its ROS shutdown can take seconds
+        except subprocess.TimeoutExpired:
+            node.kill()
+            node.wait()
+            pytest.fail('the node did not stop within 30 s of its SIGTERM')
     assert result.returncode == 0, result.stderr[-2000:]
     assert 'mapping.voxel_size' in result.stderr
     assert 'curated (config/spaces/kiss_icp_node.yaml)' in result.stderr  # ours
