@@ -1,6 +1,7 @@
 """Faults during a study: the node dies, the tuner is interrupted; nothing finished is lost."""
 
 import contextlib
+import datetime
 import os
 import signal
 import subprocess
@@ -176,9 +177,9 @@ def test_node_command_never_goes_through_a_shell(tmp_path):
 
 
 @pytest.mark.slow
-def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, small_bag):
+def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, long_bag):
     out = tmp_path / 'out'
-    config = _config(tmp_path, small_bag, 2)
+    config = _config(tmp_path, long_bag, 2)  # a replay of seconds: the stop lands in it
     data = yaml.safe_load(config.read_text())
     data['replay'] = {'scan_timeout_s': 1.0}
     config.write_text(yaml.safe_dump(data))
@@ -189,6 +190,7 @@ def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, small_bag):
         nodes = descendants(tuner.pid)
         for pid in nodes:
             os.kill(pid, signal.SIGSTOP)  # alive, but silent
+        stopped = datetime.datetime.now()
         log, _ = tuner.communicate(timeout=120)
     finally:
         for pid in nodes:
@@ -200,8 +202,8 @@ def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, small_bag):
     assert hung.state == optuna.trial.TrialState.FAIL
     reason = hung.user_attrs['fail_reason']
     assert 'stopped publishing odometry' in reason or 'did not answer' in reason
-    # three silent scans of 1 s, plus the parameter call grace (10 s) at most
-    assert hung.duration.total_seconds() < 3 * 1.0 + 10.0 + 5.0
+    # from the stop: three silent scans of 1 s, plus the parameter call grace (10 s) at most
+    assert (hung.datetime_complete - stopped).total_seconds() < 3 * 1.0 + 10.0 + 5.0
     assert tuner.returncode == 0, log[-2000:]
 
 
