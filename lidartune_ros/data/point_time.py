@@ -116,3 +116,9 @@ def sweep_ns(points: np.ndarray) -> int:
     span = float(values.max()) - float(values.min())
     return int(round(span * lay.seconds_per_unit * 1e9))
 
+
+def sweep_end_ns(times: np.ndarray, stamp_ns: int) -> int:
+    """When the sweep of :func:`point_times` ``times`` ends [ns]: its last point's time, or
+    the stamp when that is later or there are no times (the IMU a LIO needs goes up to it)."""
+    return int(stamp_ns) + max(0, round(float(times.max()) * 1e9)) if len(times) \
+        else int(stamp_ns)

@@ -118,7 +118,7 @@ class InProcessTarget:
                            stamp: int, imu_done: int) -> int:
         """The IMU messages up to the scan's end, then the scan; returns the IMU fed so far."""
         times_ns = point_time.absolute_times_ns(point_s, stamp)
-        end = max(stamp, int(times_ns.max()) if len(times_ns) else stamp)
+        end = point_time.sweep_end_ns(point_s, stamp)
         imu = seq.imu
         if imu is not None:
             due = int(np.searchsorted(imu.stamps_ns, end, side='right'))

@@ -209,6 +209,5 @@ def cloud_message(seq: Sequence, index: int) -> tuple[PointCloud2, int]:
     of any length replays in the memory of the scans in flight), and its sweep's end [ns]:
     its last point's time, or its stamp."""
     cloud, stamp = seq.clouds[index], int(seq.stamps_ns[index])
-    times, _ = point_time.point_times(cloud, stamp)
-    end = stamp + max(0, round(float(times.max()) * 1e9)) if len(times) else stamp
+    end = point_time.sweep_end_ns(point_time.point_times(cloud, stamp)[0], stamp)
     return to_cloud_msg(cloud, stamp, seq.frame_id), end

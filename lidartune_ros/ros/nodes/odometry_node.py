@@ -160,8 +160,7 @@ class OdometryNode(Node):
                                                                     stamps))
             return
         times = point_time.absolute_times_ns(stamps, stamp)
-        self._gate.add_scan(max(stamp, int(times.max()) if len(times) else stamp),
-                            (msg, points, times, stamp))
+        self._gate.add_scan(point_time.sweep_end_ns(stamps, stamp), (msg, points, times, stamp))
         self._take_imu()
         self._register_ready()
 
