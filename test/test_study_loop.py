@@ -382,3 +382,20 @@ def test_an_enqueued_trial_cut_short_by_a_signal_runs_again_on_resume(tmp_path, 
     assert done.count('baseline') == 1 and done.count('warm') == 1, kinds
     assert trials[cut].user_attrs['fail_reason'] == 'interrupted'
     assert sum(t.state == optuna.trial.TrialState.COMPLETE for t in trials) == 4
+
+
+def test_a_signal_while_a_result_is_told_keeps_the_result_and_stops(tmp_path):
+    """Ctrl-C landing in the storage's commit of a trial's value: the trial stays COMPLETE,
+    the interrupt goes on (not an UpdateFinishedTrialError about the told trial)."""
+    tuner, _ = _tuner(tmp_path, n_trials=3)
+    tell = tuner.study.tell
+
+    def told_then_interrupted(*args, **kwargs):
+        tell(*args, **kwargs)
+        raise KeyboardInterrupt
+    tuner.study.tell = told_then_interrupted
+    with pytest.raises(KeyboardInterrupt):
+        tuner.run(3)
+    trials = tuner.study.trials
+    assert [t.state for t in trials] == [optuna.trial.TrialState.COMPLETE]
+    assert 'fail_reason' not in trials[0].user_attrs

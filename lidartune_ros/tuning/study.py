@@ -1,5 +1,6 @@
 """The tuning loop: sequences -> augmentation -> target node -> metric -> Optuna study."""
 
+import contextlib
 import logging
 import time
 from collections.abc import Callable
@@ -290,9 +291,10 @@ class Tuner:
                 frozen = self._tell(trial, state=optuna.trial.TrialState.PRUNED)
             except LidartuneError:
                 frozen = self._tell(trial, state=optuna.trial.TrialState.FAIL)
-            except KeyboardInterrupt:  # also one outside the objective: before or after it
-                trial.set_user_attr('fail_reason', INTERRUPTED)
-                self._tell(trial, state=optuna.trial.TrialState.FAIL)
+            except KeyboardInterrupt:  # also one outside the objective, or while telling it
+                with contextlib.suppress(optuna.exceptions.UpdateFinishedTrialError):
+                    trial.set_user_attr('fail_reason', INTERRUPTED)  # unless already told
+                    self._tell(trial, state=optuna.trial.TrialState.FAIL)
                 raise
         self._log_trial(self.study, frozen)
         self.control.trial_finished(self.study, frozen, report.best_trial(self.study))
