@@ -114,9 +114,11 @@ def generator(commit: str) -> Path:
 # A bag's fingerprint: per sweep its stamp, point count and mean point, and a digest of its
 # messages. Compared with a tolerance, not byte for byte: NumPy's float32 sines take each CPU's
 # own SIMD path, so sweeps made on another machine differ in their last bits (up to 0.5 mm at a
-# few hundred points a sweep without AVX2, a few intensities with AVX-512), and the sqlite
-# file's bytes change with the writer's version.
+# few hundred points a sweep without AVX2, a few intensities with AVX-512; a ray grazing an
+# edge hits on one and misses on the other: one point of 26,729 in a KITTI 06 sweep made with
+# AVX2 only), and the sqlite file's bytes change with the writer's version.
 MEAN_TOLERANCE_M = 1e-3
+COUNT_TOLERANCE = 5e-4  # of a sweep's points
 
 
 def bag_fingerprint(bag: Path) -> dict:
@@ -145,7 +147,7 @@ def fingerprint_change(new: dict, kept: dict) -> str | None:
     if len(new['sweeps']) != len(kept['sweeps']):
         return f'{len(new["sweeps"])} sweeps, not {len(kept["sweeps"])}'
     for (stamp, count, *mean), (stamp0, count0, *mean0) in zip(new['sweeps'], kept['sweeps']):
-        if stamp != stamp0 or count != count0 or \
+        if stamp != stamp0 or abs(count - count0) > COUNT_TOLERANCE * count0 or \
                 np.abs(np.subtract(mean, mean0)).max() > MEAN_TOLERANCE_M:
             return f'sweep at {stamp} ns: {count} points, mean {mean} (kept: {stamp0} ns, ' \
                 f'{count0} points, mean {mean0})'

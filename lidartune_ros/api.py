@@ -24,6 +24,7 @@ from lidartune_ros.storage_url import mask_url, sqlite_url
 from lidartune_ros.tuning.dataset import load_data
 from lidartune_ros.tuning.evaluator import Evaluator
 from lidartune_ros.tuning.result import StudyResult
+from lidartune_ros.tuning.storage import check_storage
 from lidartune_ros.tuning.study import Control, Tuner
 
 LOG = logging.getLogger('lidartune')
@@ -62,6 +63,7 @@ def _tune(run: TunerConfig, target: TargetPort | None, player: PlayerPort | None
     with ExitStack() as stack:
         if not pool_worker:  # a pool's workers share the --out of the tune that started them
             stack.enter_context(locked(out))
+        check_storage(storage)
         ports = _ports(run, out) if target is None or player is None else \
             nullcontext((target, player))
         data = load_data(run, out / 'cache')

@@ -80,6 +80,7 @@ def test_wrong_storage_url_is_named_with_the_password_masked(tmp_path, small_bag
                  '--storage', url, timeout=120)
     _fails_cleanly(result, 'study.storage', '***')
     assert 's3cret' not in result.stderr + result.stdout
+    assert 'ROS_DOMAIN_ID' not in result.stderr + result.stdout  # before any node started
     assert not (out / 'trials.csv').exists()
 
 

@@ -71,22 +71,26 @@ def test_a_campaign_stopped_by_its_budget_resumes_to_the_same_trials(tmp_path):
     table = campaign(tmp_path, 'table', 'stepped')
     assert table.returncode == 0 and '| tuned |' in table.stdout and 'partial' not in table.stdout
 
-    # a bag another machine made (its sweeps' means within a millimetre): taken
+    # a bag another machine made (its sweeps' means within a millimetre, a grazing ray's
+    # point more or less): taken
     digests = tmp_path / 'campaigns' / 'stepped' / 'digests.json'
     stored = json.loads(digests.read_text())
 
-    def kept_with(shift_m: float) -> dict:
+    def kept_with(shift_m: float, points: int = 0) -> dict:
         sweeps = [list(sweep) for sweep in stored['b']['sweeps']]
+        sweeps[1][1] += points
         sweeps[1][2] += shift_m  # its mean x
         return {**stored, 'b': {'sha256': '0' * 64, 'sweeps': sweeps}}
-    digests.write_text(json.dumps(kept_with(0.0002)))
+    digests.write_text(json.dumps(kept_with(0.0002, points=1)))
     assert campaign(tmp_path, 'advance', 'stepped', '--budget-min', '1').returncode == 0
-    # one whose sweeps moved: refused, naming the sequence and the sweep, before any trial
-    digests.write_text(json.dumps(kept_with(0.01)))
-    refused = campaign(tmp_path, 'advance', 'stepped', '--budget-min', '1')
-    assert refused.returncode == 2
-    assert refused.stderr.count('\n') == 1 and 'sequence b' in refused.stderr
-    assert f'sweep at {stored["b"]["sweeps"][1][0]} ns' in refused.stderr
+    # one whose sweeps moved or lost points: refused, naming the sequence and the sweep,
+    # before any trial
+    for changed in (kept_with(0.01), kept_with(0.0, points=100)):
+        digests.write_text(json.dumps(changed))
+        refused = campaign(tmp_path, 'advance', 'stepped', '--budget-min', '1')
+        assert refused.returncode == 2
+        assert refused.stderr.count('\n') == 1 and 'sequence b' in refused.stderr
+        assert f'sweep at {stored["b"]["sweeps"][1][0]} ns' in refused.stderr
 
 
 def test_tune_timeout_starts_no_trial_after_it_and_writes_the_outputs(tmp_path, small_bag,
