@@ -119,6 +119,7 @@ def generator(commit: str) -> Path:
 # AVX2 only), and the sqlite file's bytes change with the writer's version.
 MEAN_TOLERANCE_M = 1e-3
 COUNT_TOLERANCE = 5e-4  # of a sweep's points
+FARTHEST_M = 130.0  # a point's farthest from its sweep's mean (max range 120 m)
 
 
 def bag_fingerprint(bag: Path) -> dict:
@@ -147,8 +148,10 @@ def fingerprint_change(new: dict, kept: dict) -> str | None:
     if len(new['sweeps']) != len(kept['sweeps']):
         return f'{len(new["sweeps"])} sweeps, not {len(kept["sweeps"])}'
     for (stamp, count, *mean), (stamp0, count0, *mean0) in zip(new['sweeps'], kept['sweeps']):
-        if stamp != stamp0 or abs(count - count0) > COUNT_TOLERANCE * count0 or \
-                np.abs(np.subtract(mean, mean0)).max() > MEAN_TOLERANCE_M:
+        extra = abs(count - count0)  # points hit on one CPU, missed on the other
+        if stamp != stamp0 or extra > COUNT_TOLERANCE * count0 or \
+                np.abs(np.subtract(mean, mean0)).max() > \
+                MEAN_TOLERANCE_M + extra * FARTHEST_M / max(count0, 1):
             return f'sweep at {stamp} ns: {count} points, mean {mean} (kept: {stamp0} ns, ' \
                 f'{count0} points, mean {mean0})'
     return None

@@ -20,7 +20,7 @@ from lidartune_ros.outdir import LOCK, locked, output_dir
 from lidartune_ros.pipelines import pipeline_for
 from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.ports import PlayerPort, TargetPort
-from lidartune_ros.storage_url import mask_url, sqlite_url
+from lidartune_ros.storage_url import mask_url, sqlite_url, storage_file
 from lidartune_ros.tuning.dataset import load_data
 from lidartune_ros.tuning.evaluator import Evaluator
 from lidartune_ros.tuning.result import StudyResult
@@ -63,7 +63,8 @@ def _tune(run: TunerConfig, target: TargetPort | None, player: PlayerPort | None
     with ExitStack() as stack:
         if not pool_worker:  # a pool's workers share the --out of the tune that started them
             stack.enter_context(locked(out))
-        check_storage(storage)
+        if storage_file(storage) is None:  # a database server: reachable before a node starts
+            check_storage(storage)
         ports = _ports(run, out) if target is None or player is None else \
             nullcontext((target, player))
         data = load_data(run, out / 'cache')

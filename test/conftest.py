@@ -108,6 +108,17 @@ def wait_for(predicate, timeout: float = 20.0, every: float = 0.1) -> bool:
     return False
 
 
+def output_of(proc: subprocess.Popen, timeout: float) -> str:
+    """``proc``'s whole output once it exits; one still running after ``timeout`` is
+    killed and the test fails with the end of what it printed."""
+    try:
+        return proc.communicate(timeout=timeout)[0]
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        log = proc.communicate()[0] or ''
+        pytest.fail(f'{proc.args[:2]} still running after {timeout:g} s:\n{log[-4000:]}')
+
+
 def rng(seed: int = 0) -> np.random.Generator:
     return np.random.default_rng(seed)
 

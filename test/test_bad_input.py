@@ -54,7 +54,9 @@ def _untouched(url: str) -> None:
     assert [(t.state, t.value) for t in trials] == [(optuna.trial.TrialState.COMPLETE, 0.25)]
 
 
-@pytest.mark.parametrize('case', ['command_not_found', 'never_comes_up', 'exits_at_start'])
+@pytest.mark.parametrize('case', ['command_not_found',
+                                  pytest.param('never_comes_up', marks=pytest.mark.slow),
+                                  pytest.param('exits_at_start', marks=pytest.mark.slow)])
 def test_node_problems_leave_the_study_untouched(tmp_path, small_bag, case):
     target = {'command_not_found': {'command': ['no-such-odometry-node', '--ros-args']},
               'never_comes_up': {'command': ['sleep', '60'], 'startup_timeout_s': 2.0},
@@ -121,7 +123,7 @@ def test_some_nan_points_are_dropped_not_an_error(tmp_path, small_seq):
     assert (out / 'holes_aug0').is_dir()
 
 
-@pytest.mark.parametrize('mode', ['live', 'respawn'])
+@pytest.mark.parametrize('mode', [pytest.param('live', marks=pytest.mark.slow), 'respawn'])
 def test_a_node_of_another_tuner_is_not_shared(tmp_path, small_bag, ros_node, mode):
     """With target.command the node is the tuner's own; one already on the domain it joins
     (target.network: inherit) is refused."""
@@ -143,6 +145,7 @@ def test_a_node_of_another_tuner_is_not_shared(tmp_path, small_bag, ros_node, mo
         other.stop()
 
 
+@pytest.mark.slow
 def test_a_node_that_does_not_connect_is_told_what_to_remap(tmp_path, small_bag):
     unmapped = ['lidartune', 'kiss-icp-node', '--ros-args', '-p',
                 'registration.max_num_threads:=1']  # listens on /pointcloud_topic

@@ -91,7 +91,11 @@ def _without_usable_times(seq: Sequence, how: str) -> Sequence:
                    clouds=tuple(clouds), gt=None)
 
 
-@pytest.fixture(params=sorted(NODES), scope='module')
+FAST = ('kiss_icp_node', 'rko_lio_node', 'evalio kiss')  # the others in the full suite
+
+
+@pytest.fixture(params=[name if name in FAST else pytest.param(name, marks=pytest.mark.slow)
+                        for name in sorted(NODES)], scope='module')
 def node(request, ros_node, tmp_path_factory, seq_of):
     """A bundled node (deskewing where it can choose), its work directory (node.log) and
     its spec."""

@@ -16,7 +16,7 @@ import yaml
 
 from lidartune_ros.ros.environment import ros_environment
 
-from conftest import NODE_COMMAND, alive, descendants, sigkill_leaves_nothing, wait_for
+from conftest import NODE_COMMAND, alive, descendants, output_of, sigkill_leaves_nothing, wait_for
 
 SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}}
 
@@ -64,8 +64,10 @@ def _wait_mid_trial(out: Path, completed: int) -> None:
 
 
 @pytest.mark.parametrize(('sigint_ignored', 'sig'), [(False, signal.SIGINT),
-                                                     (True, signal.SIGINT),
-                                                     (False, signal.SIGTERM)],
+                                                     pytest.param(True, signal.SIGINT,
+                                                                  marks=pytest.mark.slow),
+                                                     pytest.param(False, signal.SIGTERM,
+                                                                  marks=pytest.mark.slow)],
                          ids=['foreground', 'background', 'sigterm'])
 def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag, sigint_ignored,
                                                         sig):
@@ -76,7 +78,7 @@ def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag, sig
         tuner.send_signal(sig)
         # it writes the outputs (the HTML report too) before it exits: > 60 s seen in CI
         # with both cores busy
-        log, _ = tuner.communicate(timeout=180)
+        log = output_of(tuner, 180)
     finally:
         tuner.kill()
     assert tuner.returncode == 130, log[-2000:]
@@ -135,7 +137,7 @@ def test_node_killed_mid_trial_ten_times_fails_those_trials_and_the_study_goes_o
             for pid in pids:  # those only: a later trial's node is not this trial's
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(pid, signal.SIGKILL)
-        log, _ = tuner.communicate(timeout=300)
+        log = output_of(tuner, 300)
     finally:
         tuner.kill()
     assert tuner.returncode == 0, log[-2000:]
@@ -156,7 +158,7 @@ def test_node_that_rejects_a_value_fails_the_trial_with_its_reason(tmp_path, sma
     config.write_text(yaml.safe_dump(data))
     out = tmp_path / 'out'
     tuner = _start_tuner(config, out)
-    log, _ = tuner.communicate(timeout=300)
+    log = output_of(tuner, 300)
     study = _study(out)
     assert [t.state for t in study.trials] == [optuna.trial.TrialState.FAIL]  # the baseline
     assert 'min_range must be below' in study.trials[0].user_attrs['fail_reason']
@@ -191,7 +193,7 @@ def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, long_bag):
         for pid in nodes:
             os.kill(pid, signal.SIGSTOP)  # alive, but silent
         stopped = datetime.datetime.now()
-        log, _ = tuner.communicate(timeout=120)
+        log = output_of(tuner, 120)
     finally:
         for pid in nodes:
             with contextlib.suppress(ProcessLookupError):  # the tuner may have killed it
@@ -226,7 +228,7 @@ def test_tuner_killed_and_started_again_retries_the_stale_trial(tmp_path, small_
     assert len(done) >= 1 and len(stale) == 1
     tuner = _start_tuner(config, out)  # the same command again
     try:
-        log, _ = tuner.communicate(timeout=300)
+        log = output_of(tuner, 300)
     finally:
         tuner.kill()
     assert tuner.returncode == 0, log[-2000:]
@@ -241,6 +243,7 @@ def test_tuner_killed_and_started_again_retries_the_stale_trial(tmp_path, small_
     assert len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) == 4
 
 
+@pytest.mark.slow
 def test_diverging_odometry_fails_the_trial_with_the_reason(tmp_path, small_bag):
     config = _config(tmp_path, small_bag, 2)
     data = yaml.safe_load(config.read_text())
@@ -248,7 +251,7 @@ def test_diverging_odometry_fails_the_trial_with_the_reason(tmp_path, small_bag)
     config.write_text(yaml.safe_dump(data))
     out = tmp_path / 'out'
     tuner = _start_tuner(config, out)
-    log, _ = tuner.communicate(timeout=300)
+    log = output_of(tuner, 300)
     study = _study(out)
     assert [t.state for t in study.trials] == [optuna.trial.TrialState.FAIL], log[-2000:]
     assert study.trials[0].user_attrs['fail_reason'].startswith('diverged: jump of')
@@ -295,7 +298,7 @@ def test_a_baseline_whose_node_dies_stops_the_study_naming_the_node_log(tmp_path
         sys.executable, str(script), '--ros-args', '-r', 'pointcloud_topic:=/points'])
     out = tmp_path / 'out'
     tuner = _start_tuner(config, out)
-    log, _ = tuner.communicate(timeout=300)
+    log = output_of(tuner, 300)
     last = log.strip().splitlines()[-1]
     assert tuner.returncode == 2, log[-2000:]
     assert last.startswith('lidartune: error: the baseline (trial 0') and 'node died' in last
@@ -309,6 +312,7 @@ sys.exit(subprocess.call(sys.argv[1:]))  # a launcher, as `ros2 run` is: the nod
 """
 
 
+@pytest.mark.slow
 def test_a_node_behind_a_launcher_dies_with_its_killed_tuner(tmp_path, small_bag):
     launcher = tmp_path / 'launcher.py'
     launcher.write_text(LAUNCHER)

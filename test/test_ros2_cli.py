@@ -14,7 +14,7 @@ import yaml
 
 from lidartune_ros.ros.environment import ros_environment
 
-from conftest import nodes_of_this_session
+from conftest import nodes_of_this_session, output_of
 
 ROOT = Path(__file__).resolve().parents[1]
 ROS2 = ROOT.parent / 'shared' / 'ros2cli' / 'ros2'
@@ -73,7 +73,7 @@ def test_ros2_run_the_tuner_with_workers_watch_and_stop_it(workspace, tmp_path, 
                                                '--timeout', '10', '/lidartune_tuner', 'n_trials')
         assert 'success=True' in _ros2(workspace, 'service', 'call', '/lidartune_tuner/stop',
                                        'std_srvs/srv/Trigger')
-        log, _ = tuner.communicate(timeout=180)
+        log = output_of(tuner, 180)
     finally:
         tuner.kill()
     assert tuner.returncode == 0, log[-3000:]
@@ -115,7 +115,7 @@ def test_ros2_launch_runs_a_study_and_ctrl_c_stops_it_with_its_outputs(workspace
         while _complete(again) < 1 and time.monotonic() < deadline:
             time.sleep(0.5)
         launch.send_signal(signal.SIGINT)  # Ctrl-C in the terminal of ros2 launch
-        log, _ = launch.communicate(timeout=180)
+        log = output_of(launch, 180)
     finally:
         launch.kill()
     assert 'Traceback' not in log, log[-3000:]

@@ -49,7 +49,12 @@ COMPLETED = {'before the first trial': 0, 'mid-trial': 1, 'between trials': 2,
              'final evaluation': 3, 'writing the report': 3}  # trials when SIGTERM comes
 
 
-@pytest.mark.parametrize('phase', COMPLETED)
+FAST_PHASES = ('mid-trial', 'between trials')  # the others in the full suite
+
+
+@pytest.mark.parametrize('phase', [phase if phase in FAST_PHASES else
+                                   pytest.param(phase, marks=pytest.mark.slow)
+                                   for phase in COMPLETED])
 def test_sigterm_in_any_phase_keeps_the_outputs_of_the_completed_trials(tmp_path, small_bag,
                                                                          test_bag, phase):
     config, out = tmp_path / 'c.yaml', tmp_path / 'out'

@@ -95,6 +95,7 @@ def test_motion_during_the_sweep_distorts_the_cloud():
     assert np.median(shift) > 0.5
 
 
+@pytest.mark.slow
 def test_kiss_icp_tracks_an_urban_hdl64_sequence_with_a_plausible_error():
     seq = simulate('hdl64', 'urban', 80, seed=3)
     config = KISSConfig()

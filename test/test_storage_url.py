@@ -40,7 +40,8 @@ def test_report_with_a_password_of_special_characters_shows_it_masked(tmp_path):
     assert run.stderr.count('\n') == 1 and 'postgres:***@' in run.stderr
 
 
-@pytest.mark.parametrize('kind', ['postgresql', 'journal'])
+@pytest.mark.parametrize('kind', [pytest.param('postgresql', marks=pytest.mark.slow),
+                                  'journal'])
 def test_report_opens_the_storage_forms_tune_takes(tmp_path, kind, monkeypatch):
     url = postgres_or_skip() if kind == 'postgresql' else \
         f'journal:///{tmp_path / "study.journal"}'

@@ -136,6 +136,7 @@ def test_the_tuners_memory_does_not_grow_with_the_sequence(tmp_path, ros_node):
     assert long <= 1.10 * short, (short, long)  # 2,000 scans x 2 runs x 3 replays
 
 
+@pytest.mark.slow
 def test_the_simulator_writes_scan_by_scan(tmp_path):
     short, long = (peak_kb('simulate', str(tmp_path / f's{n}'), '--sensor', 'vlp16',
                            '--frames', str(n)) for n in (30, 300))

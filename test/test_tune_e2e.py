@@ -204,6 +204,7 @@ def test_auto_mode_respawns_a_node_without_reset(tmp_path, small_bag, test_bag):
     assert [t['state'] for t in _trials(out)] == ['COMPLETE'] * 2
 
 
+@pytest.mark.slow
 def test_live_mode_against_a_node_without_reset_stops_at_start_naming_respawn(tmp_path,
                                                                              small_bag,
                                                                              test_bag):
