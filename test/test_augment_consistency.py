@@ -85,29 +85,34 @@ def test_the_truth_puts_a_copys_points_where_the_unperturbed_copys_are(
             i, np.median(mismatch))
 
 
+PLAIN = replace(PAPER, range_noise=0.0, trans_noise=0.0, rot_noise_deg=0.0)  # reversal alone
+KISS_RUNS = pytest.mark.xdist_group('kiss_over_copies')  # in one process: its runs cached
+
+
 @pytest.mark.slow
+@KISS_RUNS
 @pytest.mark.parametrize('perturbation', ['translation', 'all'])
 @pytest.mark.parametrize('model', RIGID)
 def test_kiss_icp_tracks_a_reversed_copy_as_well_as_the_forward_one(model, perturbation):
     """Reversal does not cost tracking quality with a rigid perturbation (a truth re-sampled
     across two frames' transforms made the reversed copy several times worse): the median
     RPE over three seeds of the reversed copies is within 10 % of the forward ones', plus
-    what reversal alone moves (the unperturbed copies' spread)."""
+    what reversal alone moves (the spread of a copy without any perturbation)."""
     cfg = replace(PAPER, model=model, **PERTURBATIONS[perturbation])
     forward, backward = ([score(replace(cfg, seed=s), copy) for s in SEEDS] for copy in (0, 1))
-    plain = [np.median([score(replace(cfg, seed=s, trans_noise=0.0, rot_noise_deg=0.0), copy)
-                        for s in SEEDS]) for copy in (0, 1)]
+    plain = [score(PLAIN, copy) for copy in (0, 1)]
     spread = max(plain[1] / plain[0] - 1.0, 0.0)
     assert np.median(backward) <= (1 + TOLERANCE + spread) * np.median(forward), (
         forward, backward, plain)
 
 
 @pytest.mark.slow
+@KISS_RUNS
 def test_a_truth_resampled_after_the_perturbation_is_caught():
     """The check above can fail: reversing a perturbed copy (the order that mixed two
     frames' transforms in the reversed truth) scores several times worse."""
-    wrong, right = reverse(perturb(drive(), PAPER, 1)), augmented_copy(drive(), PAPER, 1)
+    wrong = reverse(perturb(drive(), PAPER, 1))
     still = augmented_copy(drive(), replace(PAPER, trans_noise=0.0, rot_noise_deg=0.0), 1)
     mismatch = np.linalg.norm(world_points(wrong, 17) - world_points(still, 17), axis=1)
     assert np.median(mismatch) > 0.01
-    assert kiss_rpe(wrong) > 2 * kiss_rpe(right)
+    assert kiss_rpe(wrong) > 2 * score(PAPER, 1)  # the right copy's

@@ -157,3 +157,26 @@ def test_the_package_runs_as_a_module_where_no_lidartune_script_is_installed(mon
     assert target.resolve_command(['lidartune', 'kiss-icp-node']) == [
         sys.executable, '-m', 'lidartune_ros', 'kiss-icp-node']
     assert target.resolve_command(['no-such-node']) is None
+
+
+def _commands():
+    import argparse
+
+    from lidartune_ros.cli_parser import build_parser
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return sub.choices
+
+
+@pytest.mark.parametrize('command', sorted(_commands()))
+def test_every_flag_has_help_that_shows_its_default(command):
+    import argparse
+    parser = _commands()[command]
+    text = ' '.join(parser.format_help().split())
+    for action in parser._actions:
+        if isinstance(action, argparse._HelpAction) or action.help == argparse.SUPPRESS:
+            continue
+        assert action.help, f'{command} {action.option_strings or action.dest}: no help'
+        if action.option_strings and action.default not in (None, False, []):
+            default = action.default if not isinstance(action.default, list) else \
+                ','.join(map(str, action.default))
+            assert f'default: {default}' in text, (command, action.option_strings, default)
