@@ -44,3 +44,14 @@ def test_every_key_is_one_rosdep_resolves():
     known = {line.strip() for line in (ROOT / 'test' / 'rosdep_keys.txt').read_text().splitlines()
              if line.strip() and not line.startswith('#')}
     assert keys <= known, f'not rosdep keys: {sorted(keys - known)}'
+
+
+def test_the_readmes_pip_line_pins_what_the_lock_pins():
+    """The README's install into a colcon workspace names the lock's versions."""
+    line = next(line for line in (ROOT / 'README.md').read_text().splitlines()
+                if line.startswith('pip install '))
+    pins = re.findall(r'([A-Za-z0-9_.-]+)==([0-9][^\s]*)', line)
+    assert len(pins) >= 4, line
+    lock = dict(re.findall(r'^([A-Za-z0-9_.-]+)==(\S+)', (ROOT / 'requirements.lock').read_text(),
+                           re.M))
+    assert {name: lock.get(name) for name, _ in pins} == dict(pins)
