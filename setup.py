@@ -29,6 +29,7 @@ setup(
         (f'share/{PACKAGE}/config/targets',
          sorted(str(p) for p in Path('config/targets').glob('*.yaml'))),
         (f'share/{PACKAGE}/launch', sorted(str(p) for p in Path('launch').glob('*.launch.py'))),
+        (f'share/{PACKAGE}/rviz', ['rviz/lidartune.rviz']),
     ],
     python_requires='>=3.10',
     install_requires=[

@@ -161,3 +161,5 @@ def test_ros2_launch_starts_a_bundled_node_as_kiss_icp_s_launch_file_does(worksp
         node.communicate(timeout=60)
     assert 'Double value is: 0.7' in voxel, voxel
     assert '/velodyne_points: sensor_msgs/msg/PointCloud2' in topics, topics
+    assert (workspace / 'lidartune_ros' / 'share' / 'lidartune_ros' / 'rviz' /
+            'lidartune.rviz').is_file()  # rviz2 -d $(ros2 pkg prefix --share ...)/rviz/...

@@ -3,10 +3,12 @@
 import json
 import subprocess
 import sys
-from pathlib import Path
+from pathlib import Path as FilePath
 
+import numpy as np
 import optuna
 import yaml
+from nav_msgs.msg import Path
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
@@ -22,7 +24,12 @@ def _spin_until(node, predicate, timeout: float) -> bool:
                     0.0)
 
 
-def test_watch_and_stop_a_running_study(tmp_path, small_bag, ros_node):
+def _positions(path) -> np.ndarray:
+    return np.array([[s.pose.position.x, s.pose.position.y, s.pose.position.z]
+                     for s in path.poses])
+
+
+def test_watch_and_stop_a_running_study(tmp_path, small_bag, small_seq, ros_node):
     cfg = {'study': {'name': 'watched', 'n_trials': 40, 'sampler': {'type': 'random'}},
            'target': {'node': '/kiss_icp_node', 'command': NODE_COMMAND},
            'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}},
@@ -38,11 +45,14 @@ def test_watch_and_stop_a_running_study(tmp_path, small_bag, ros_node):
                          reliability=ReliabilityPolicy.RELIABLE)
     ros_node.create_subscription(String, '/lidartune_tuner/best_params',
                                  lambda m: best.append(yaml.safe_load(m.data)), latched)
+    paths: dict[str, list] = {'ground_truth': [], 'trial': [], 'best': []}
+    for name, got in paths.items():
+        ros_node.create_subscription(Path, f'/lidartune_tuner/{name}/path', got.append, latched)
     from rcl_interfaces.msg import Log
     rosout: list[str] = []
     ros_node.create_subscription(Log, '/rosout', lambda m: rosout.append(m.msg)
                                  if m.name == 'lidartune_tuner' else None, 100)
-    exe = str(Path(sys.executable).parent / 'lidartune')
+    exe = str(FilePath(sys.executable).parent / 'lidartune')
     proc = subprocess.Popen([exe, 'tune', str(config), '--out', str(out), '--n-trials', '40'],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=ros_environment())
@@ -72,6 +82,14 @@ def test_watch_and_stop_a_running_study(tmp_path, small_bag, ros_node):
     assert any(line.startswith('trial 0 (baseline) COMPLETE') for line in rosout), rosout[:5]
     assert '[INFO]' not in log  # once on the terminal: ours, not rclpy's copy
     assert (out / 'best_params.yaml').is_file() and (out / 'summary.md').is_file()
+    # rviz's view: the ground truth, each trial's run and the best one, from the first pose
+    truth = (np.linalg.inv(small_seq.gt.poses[0]) @ small_seq.gt.poses)[:, :3, 3]
+    assert np.allclose(_positions(paths['ground_truth'][-1]), truth, atol=1e-6)
+    assert len(paths['trial']) == len(trials) and paths['best']
+    runs = dict(zip([m['number'] for m in trials], paths['trial']))
+    assert paths['best'][-1] == runs[trials[-1]['best_number']]
+    assert len(paths['best'][-1].poses) == len(small_seq.stamps_ns)
+    assert paths['best'][-1].header.frame_id == 'map'
 
 
 def test_the_storage_parameter_shows_the_url_masked():
@@ -103,3 +121,15 @@ def test_workers_get_the_storage_url_through_the_environment_only(tmp_path):
                                                   'network': ''}[name])
     argv = worker_argv(node, parse_config({'data': {'train': ['a']}}), tmp_path, 'study')
     assert '--storage' not in argv and not any('s3cret' in a for a in argv)
+
+
+def test_the_installed_rviz_config_shows_the_tuners_three_paths():
+    from lidartune_ros.ros.tuner_node import PATH_FRAME
+    root = FilePath(__file__).resolve().parents[1]
+    rviz = yaml.safe_load((root / 'rviz' / 'lidartune.rviz').read_text())
+    shown = {d['Topic']['Value']: d['Topic']['Durability Policy']
+             for d in rviz['Visualization Manager']['Displays'] if d['Class'].endswith('/Path')}
+    assert shown == {f'/lidartune_tuner/{name}/path': 'Transient Local'
+                     for name in ('ground_truth', 'trial', 'best')}
+    assert rviz['Visualization Manager']['Global Options']['Fixed Frame'] == PATH_FRAME
+    assert "'rviz/lidartune.rviz'" in (root / 'setup.py').read_text()  # in share/

@@ -5,7 +5,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from nav_msgs.msg import Odometry
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import Imu as ImuMsg
 from sensor_msgs.msg import PointCloud2, PointField
 
@@ -14,6 +15,7 @@ from lidartune_ros.data.conversions import pose_matrix, position_quaternion, sec
 
 if TYPE_CHECKING:  # annotations only
     from lidartune_ros.data.imu import Imu
+    from lidartune_ros.data.trajectory import Trajectory
 
 
 def ns_to_stamp(stamp_ns: int) -> Time:
@@ -76,6 +78,26 @@ def to_odometry_msg(pose: np.ndarray, stamp: Time, frame_id: str, child_frame_id
     cov[[0, 7, 14]] = position_cov
     cov[[21, 28, 35]] = orientation_cov
     msg.pose.covariance = cov.tolist()
+    return msg
+
+
+def to_path_msg(traj: 'Trajectory', frame_id: str) -> Path:
+    """``traj`` as a nav_msgs/Path from its first pose (so that a node's odometry and the
+    ground truth, which start in different frames, overlay in rviz); NaN poses left out."""
+    msg = Path()
+    msg.header.frame_id = frame_id
+    if len(traj.poses):
+        msg.header.stamp = ns_to_stamp(int(traj.stamps_ns[-1]))
+        start = np.linalg.inv(traj.poses[0])
+    for stamp, pose in zip(traj.stamps_ns, traj.poses):
+        if not np.isfinite(pose).all():
+            continue
+        stamped = PoseStamped()
+        stamped.header.frame_id, stamped.header.stamp = frame_id, ns_to_stamp(int(stamp))
+        p, (xyz, quat) = stamped.pose, position_quaternion(start @ pose)
+        p.position.x, p.position.y, p.position.z = xyz
+        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = quat
+        msg.poses.append(stamped)
     return msg
 
 

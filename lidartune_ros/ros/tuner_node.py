@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import optuna
 import rclpy
 import yaml
+from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -27,6 +28,7 @@ from lidartune_ros.config.parser import load_config
 from lidartune_ros.config.schema import TunerConfig
 from lidartune_ros.errors import ConfigError
 from lidartune_ros.ros.environment import with_shm_profile
+from lidartune_ros.ros.messages import to_path_msg
 from lidartune_ros.ros.network import network_mode, user_domain
 from lidartune_ros.storage_url import STORAGE_ENV, mask_url
 from lidartune_ros.tuning.workers import FILE_SCHEMES, spawn_workers, worker_seed
@@ -36,6 +38,7 @@ if TYPE_CHECKING:  # annotations only
 
 LOG = logging.getLogger('lidartune')
 CONTROL, RUN, PAUSE, STOP = 'control', 'run', 'pause', 'stop'  # the study's steering attribute
+PATH_FRAME = 'map'  # of the paths: rviz's fixed frame (rviz/lidartune.rviz)
 SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out', 'workers': 0,
             'new_study': False, 'force_resume': False, 'pool_worker': False, 'network': '',
             'timeout_min': 0.0}
@@ -43,7 +46,9 @@ SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out
 
 class TunerNode(Node):
     """The tuner on the ROS graph: settings as read-only parameters, ``~/trial`` and
-    ``~/best_params`` topics, ``~/stop``, ``~/pause`` and ``~/resume`` services."""
+    ``~/best_params`` topics, ``~/stop``, ``~/pause`` and ``~/resume`` services; for rviz,
+    the first training sequence's ``~/ground_truth/path``, the running trial's
+    ``~/trial/path`` and the best trial's ``~/best/path`` (from this process's runs)."""
 
     def __init__(self, overrides: dict, **kwargs) -> None:
         super().__init__('lidartune_tuner', **kwargs)
@@ -60,6 +65,10 @@ class TunerNode(Node):
                              reliability=ReliabilityPolicy.RELIABLE)
         self.trial_pub = self.create_publisher(String, '~/trial', 100)
         self.best_pub = self.create_publisher(String, '~/best_params', latched)
+        self.paths = {name: self.create_publisher(PathMsg, f'~/{name}/path', latched)
+                      for name in ('ground_truth', 'trial', 'best')}
+        self.shown = ''  # the sequence whose paths are published
+        self.last_run: tuple[int, PathMsg] | None = None  # the latest trial's path of it
         self.steering = RUN  # with a study: its user attribute, seen by every worker
         self.study: optuna.Study | None = None
         self.create_service(Trigger, '~/stop', lambda req, res: self._steer(STOP, res))
@@ -122,6 +131,10 @@ class TunerNode(Node):
                  user_domain(os.environ))
         self.study, self.target_name = tuner.study, tuner.evaluator.target.name
         self.params_of = tuner.ros_params
+        shown = tuner.data.train_raw[0]
+        self.shown = shown.name
+        if shown.gt is not None:
+            self.paths['ground_truth'].publish(to_path_msg(shown.gt, PATH_FRAME))
         if not self.setting('pool_worker'):  # a rerun resumes: an earlier ~/stop is over
             tuner.study.set_user_attr(CONTROL, RUN)
             self.pool = spawn_workers(tuner.cfg.study.workers,
@@ -137,6 +150,11 @@ class TunerNode(Node):
                 LOG.warning('worker %d exited with code %d (see %s)', index,
                             proc.returncode, self.out / f'worker{index}.log')
 
+    def run_finished(self, trial, seq, score) -> None:
+        if seq.name == self.shown:
+            self.last_run = trial, to_path_msg(score.trajectory, PATH_FRAME)
+            self.paths['trial'].publish(self.last_run[1])
+
     def trial_finished(self, study, trial, best) -> None:
         msg = {'number': trial.number, 'state': trial.state.name, 'values': trial.values,
                'params': trial.params, 'fail_reason': trial.user_attrs.get('fail_reason', ''),
@@ -146,6 +164,8 @@ class TunerNode(Node):
         if best is not None and best.number == trial.number:
             params = {self.target_name.lstrip('/'): {'ros__parameters': self.params_of(best)}}
             self.best_pub.publish(String(data=yaml.safe_dump(params)))
+            if self.last_run is not None and self.last_run[0] == trial.number:
+                self.paths['best'].publish(self.last_run[1])
 
     def hold(self) -> bool:
         while (state := self._state()) == PAUSE:  # the services answer in the spin thread

@@ -66,6 +66,9 @@ class Control(Protocol):
     def stopped(self, finished: bool) -> None:
         """The loop is over: ``finished``, or interrupted."""
 
+    def run_finished(self, trial: int, seq: Sequence, score: SequenceScore) -> None:
+        """Trial ``trial`` has run ``seq`` (an augmented copy or a recording)."""
+
     def trial_finished(self, study: optuna.Study, trial: optuna.trial.FrozenTrial,
                        best: optuna.trial.FrozenTrial | None) -> None: ...
 
@@ -78,6 +81,9 @@ class NoControl:
         pass
 
     def stopped(self, finished: bool) -> None:
+        pass
+
+    def run_finished(self, trial, seq, score) -> None:
         pass
 
     def trial_finished(self, study, trial, best) -> None:
@@ -182,6 +188,7 @@ class Tuner:
                     score = self.evaluator.score(seq, values,
                                                  self._looks(trial, seq, replayed, tick))
                 scores.append(score)
+                self.control.run_finished(trial.number, seq, score)
                 trial.set_user_attr(f'seq.{seq.name}', score.value)
                 LOG.info('  trial %d  %-28s %s = %.4f  (%.1f s, %.1f ms/scan)', trial.number,
                          seq.name, obj.metric, score.value, score.wall_s,
