@@ -42,7 +42,7 @@ from lidartune_ros.share import shipped_space
 from lidartune_ros.simulate import simulate
 from lidartune_ros.tuning.dataset import Data
 from lidartune_ros.tuning.evaluator import Evaluator
-from lidartune_ros.tuning.study import Tuner
+from lidartune_ros.tuning.study import NoControl, Tuner
 
 SMALL = {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 3.0, 'log': True},
          'adaptive_threshold.initial_threshold': {'type': 'float', 'low': 0.3, 'high': 8.0,
@@ -73,7 +73,7 @@ SETUPS = {  # name: (study.pruner, in-run reports)
 DEFAULT = list(SETUPS)[:4]  # the issue's: median, Wilcoxon, successive halving, patience
 
 
-class StopAt:
+class StopAt(NoControl):
     """The study's control: it stops after the first complete trial at or below ``target``."""
 
     def __init__(self, target: float | None, budget: float = np.inf) -> None:
