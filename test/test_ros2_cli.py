@@ -36,8 +36,10 @@ def workspace(tmp_path_factory) -> Path:
 
 
 def _user_shell(install: Path, *command: str, **kwargs) -> subprocess.Popen:
-    """``command`` as a user runs it: setup.bash sourced, no venv on PATH, our loopback."""
-    script = f'source {install}/setup.bash && export PATH=/usr/bin:/bin && exec "$@"'
+    """``command`` as a user runs it: setup.bash sourced, ``ros2`` and no venv on PATH, our
+    loopback."""
+    script = f'source {install}/setup.bash && export PATH={ROS2.parent}:/usr/bin:/bin && ' \
+        'exec "$@"'
     env = {**ros_environment(), 'ROS2_PYTHON': sys.executable}
     return subprocess.Popen(['bash', '-c', script, 'ros2', str(ROS2), *command], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -163,3 +165,53 @@ def test_ros2_launch_starts_a_bundled_node_as_kiss_icp_s_launch_file_does(worksp
     assert '/velodyne_points: sensor_msgs/msg/PointCloud2' in topics, topics
     assert (workspace / 'lidartune_ros' / 'share' / 'lidartune_ros' / 'rviz' /
             'lidartune.rviz').is_file()  # rviz2 -d $(ros2 pkg prefix --share ...)/rviz/...
+
+
+USERS_LAUNCH_FILE = """
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():  # the shape of kiss-icp's odometry.launch.py
+    return LaunchDescription([
+        DeclareLaunchArgument('topic'),
+        DeclareLaunchArgument('config_file', default_value=DEFAULTS),  # its config/*.yaml
+        Node(package='lidartune_ros', executable='kiss_icp_node', name='kiss_icp_node',
+             remappings=[('pointcloud_topic', LaunchConfiguration('topic'))],
+             parameters=[{'registration.max_num_threads': 1},
+                         LaunchConfiguration('config_file')]),
+    ])
+"""
+
+
+@pytest.mark.slow
+def test_a_node_started_by_the_users_launch_file_is_respawned_with_each_trials_values(
+        workspace, tmp_path, small_bag):
+    """target.launch: every run is ``ros2 launch FILE topic:=/points config_file:=PARAMS``;
+    each trial's values are the node's (respawn reads them back, else the trial FAILs)."""
+    defaults = tmp_path / 'config.yaml'
+    defaults.write_text(yaml.safe_dump({'kiss_icp_node': {'ros__parameters': {
+        'data.max_range': 100.0}}}))
+    (tmp_path / 'odometry.launch.py').write_text(f'DEFAULTS = {str(defaults)!r}\n' +
+                                                 USERS_LAUNCH_FILE)
+    config, out = tmp_path / 'tuner.yaml', tmp_path / 'out'
+    config.write_text(yaml.safe_dump({
+        'study': {'name': 'launch_target', 'n_trials': 3,
+                  'sampler': {'type': 'random', 'seed': 0}},
+        'target': {'node': '/kiss_icp_node', 'mode': 'respawn',
+                   'launch': {'file': 'odometry.launch.py',  # beside the config
+                              'arguments': {'topic': '/points'}}},
+        'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}},
+        'data': {'train': [str(small_bag)]}, 'objective': {'metric': 'rpe'}}))
+    tuner = _user_shell(workspace, 'run', 'lidartune_ros', 'tuner', '--ros-args',
+                        '-p', f'config:={config}', '-p', f'out:={out}')
+    log = output_of(tuner, 300)
+    assert tuner.returncode == 0, log[-3000:]
+    study = optuna.load_study(study_name='launch_target',
+                              storage=f'sqlite:///{out / "study.db"}')
+    assert [t.state.name for t in study.trials] == ['COMPLETE'] * 3, log[-3000:]
+    voxels = {t.params['mapping.voxel_size'] for t in study.trials}
+    assert len(voxels) == 3  # three values, each read back from the launched node
+    assert not nodes_of_this_session(), 'a launched node outlived its run'

@@ -212,6 +212,8 @@ def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
                           "pip install 'lidartune_ros[gp]' (or torch), or use tpe or auto")
     if cfg.replay.window < 1:
         raise ConfigError(f'replay.window: must be >= 1, got {cfg.replay.window}')
+    if cfg.target.launch.file:
+        cfg = replace(cfg, target=_launched(cfg.target, base_dir))
     if cfg.target.mode == 'respawn' and not cfg.target.command:
         raise ConfigError('target.command: respawn mode needs the command that starts the node')
     _check_pipeline(cfg.target)
@@ -226,6 +228,33 @@ def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
         raise ConfigError('study.pruner: Optuna cannot prune multi-objective studies; '
                           'set study.pruner: none or objective.multi_objective: false')
     return dataclasses.replace(cfg, base_dir=base_dir)
+
+
+def _launched(target: TargetConfig, base_dir: Path | None) -> TargetConfig:
+    """``target.launch`` as the command that starts the node: ``ros2 launch ...``."""
+    launch = target.launch
+    if target.command:
+        raise ConfigError('target.launch: give target.launch or target.command, not both')
+    if not launch.params_argument:
+        raise ConfigError('target.launch.params_argument: the launch argument that takes a '
+                          'params file (kiss-icp, rko_lio: config_file)')
+    path = Path(launch.file).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    if path.is_file():
+        where = [str(path)]
+    elif launch.file.count('/') == 1 and not launch.file.startswith(('.', '~')):
+        where = launch.file.split('/')  # PKG/FILE, found by ros2 launch
+    else:
+        raise ConfigError(f'target.launch.file: no file {path}, and {launch.file!r} is not '
+                          f'PKG/FILE.launch.py')
+    arguments = []
+    for name, value in launch.arguments.items():
+        if not isinstance(value, (str, int, float, bool)):
+            raise ConfigError(f'target.launch.arguments.{name}: a launch argument is a string '
+                              f'or a number, got {value!r}')
+        arguments.append(f'{name}:={str(value).lower() if isinstance(value, bool) else value}')
+    return replace(target, command=['ros2', 'launch', *where, *arguments])
 
 
 def load_config(path: Path | str) -> TunerConfig:

@@ -110,6 +110,16 @@ class AugmentConfig:
 
 
 @dataclass(frozen=True)
+class LaunchConfig:
+    """The node as a launch file starts it: ``ros2 launch FILE NAME:=VALUE ...``, each
+    respawned run's parameters handed over as ``params_argument:=PARAMS_FILE``."""
+
+    file: str = ''                  # PKG/FILE.launch.py, or a path (relative: to the config)
+    arguments: dict[str, Any] = field(default_factory=dict)  # scalars, as NAME:=VALUE
+    params_argument: str = 'config_file'  # kiss-icp's and rko_lio's odometry.launch.py
+
+
+@dataclass(frozen=True)
 class TargetConfig:
     node: str = '/kiss_icp_node'
     mode: str = 'auto'              # auto (live with ~/reset, else respawn) | live | respawn
@@ -117,6 +127,7 @@ class TargetConfig:
     pipeline: str = ''              # inprocess: kiss | genz | genz_lio | rko_lio | evalio:NAME
     #                                 | module:attribute (a lidartune_ros.pipelines.Pipeline)
     command: list[str] = field(default_factory=list)
+    launch: LaunchConfig = field(default_factory=LaunchConfig)  # instead of command
     reset_service: str = ''
     input_topic: str = '/points'
     odom_topic: str = '/kiss/odometry'

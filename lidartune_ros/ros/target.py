@@ -131,15 +131,19 @@ class Target:
 
     # -- process ------------------------------------------------------------------------
     def start(self, values: Mapping[str, Any] | None = None) -> None:
-        """Start ``target.command`` (with ``values`` as a params file) and wait for it."""
+        """Start ``target.command`` (with ``values`` as a params file: ``--params-file``, or
+        ``target.launch``'s argument) and wait for it."""
         if not self.cfg.command:
             raise NodeError(f'{self.name} is not reachable and target.command is empty')
         command = list(self.cfg.command)
         if values:
             values = {k: self.ros_value(k, v) for k, v in values.items()}
             path = params_file(self.name, values, self.work_dir)
-            command += ([] if '--ros-args' in command else ['--ros-args'])
-            command += ['--params-file', str(path)]
+            if self.cfg.launch.file:  # through the argument the user's launch file declares
+                command += [f'{self.cfg.launch.params_argument}:={path}']
+            else:
+                command += ([] if '--ros-args' in command else ['--ros-args'])
+                command += ['--params-file', str(path)]
         self.stop()
         try:
             self.process = NodeProcess(command, self.env, self.work_dir / 'node.log')
