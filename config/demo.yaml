@@ -22,8 +22,8 @@ parameters:
   data.deskew: {type: bool}
 fixed: {data.max_range: 100.0}
 data:
-  train: [../demo_out/bags/train_urban]
-  test: [../demo_out/bags/test_urban]
+  train: [../demo_out/bags/train_forest]
+  test: [../demo_out/bags/test_forest]
   cloud_topic: /points
   ground_truth: {topic: /ground_truth}
 augmentation: {copies: 1, seed: 0}  # the paper's perturbation, one copy per sequence
