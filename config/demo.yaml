@@ -1,6 +1,7 @@
-# The README demo: tune the bundled KISS-ICP node on simulated VLP-16 sequences.
+# The README demo: tune the bundled KISS-ICP node on simulated VLP-16 drives through a forest
+# (its defaults suit the urban scene; among trees a lower initial threshold does better).
 # Relative paths are relative to this file's directory.
-# 16 trials in two processes (two nodes): about 3 minutes here, 4-5 with the set-up.
+# 16 trials in two processes (two nodes): under 3 minutes here, about 4 with the set-up.
 study:
   name: demo_kiss_vlp16
   n_trials: 16
