@@ -123,7 +123,8 @@ def test_some_nan_points_are_dropped_not_an_error(tmp_path, small_seq):
     assert (out / 'holes_aug0').is_dir()
 
 
-@pytest.mark.parametrize('mode', [pytest.param('live', marks=pytest.mark.slow), 'respawn'])
+@pytest.mark.parametrize('mode', ['live', 'respawn'])
+@pytest.mark.slow
 def test_a_node_of_another_tuner_is_not_shared(tmp_path, small_bag, ros_node, mode):
     """With target.command the node is the tuner's own; one already on the domain it joins
     (target.network: inherit) is refused."""

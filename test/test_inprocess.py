@@ -64,6 +64,7 @@ def _config(tmp_path, train, test, target: dict, n_trials: int = 3):
     return path
 
 
+@pytest.mark.slow
 def test_lidartune_tune_tunes_a_users_own_python_odometry(tmp_path, small_bag, test_bag):
     (tmp_path / 'my_odometry.py').write_text(USER_MODULE)  # beside the config, not installed
     config = _config(tmp_path, small_bag, test_bag,

@@ -151,6 +151,7 @@ def test_node_killed_mid_trial_ten_times_fails_those_trials_and_the_study_goes_o
     assert len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) == 2
 
 
+@pytest.mark.slow
 def test_node_that_rejects_a_value_fails_the_trial_with_its_reason(tmp_path, small_bag):
     config = _config(tmp_path, small_bag, 2)
     data = yaml.safe_load(config.read_text())

@@ -102,6 +102,7 @@ def test_pruned_studies_show_the_intermediate_values(tmp_path):
     assert 'No final evaluation yet' in page  # no summary: the figures of the trials so far
 
 
+@pytest.mark.slow
 def test_lidartune_report_finds_the_study_where_the_tune_put_it(study_out, tmp_path):
     out, study = study_out
     elsewhere = tmp_path / 'db'

@@ -49,7 +49,7 @@ COMPLETED = {'before the first trial': 0, 'mid-trial': 1, 'between trials': 2,
              'final evaluation': 3, 'writing the report': 3}  # trials when SIGTERM comes
 
 
-FAST_PHASES = ('mid-trial', 'between trials')  # the others in the full suite
+FAST_PHASES = ('mid-trial',)  # the others in the full suite
 
 
 @pytest.mark.parametrize('phase', [phase if phase in FAST_PHASES else
