@@ -1,6 +1,7 @@
 # The README demo: tune the bundled KISS-ICP node on simulated VLP-16 drives through a forest
 # (its defaults suit the urban scene; among trees a lower initial threshold does better).
-# Relative paths are relative to this file's directory.
+# Relative paths: beside this file, else in the working directory (./scripts/demo runs from
+# the repository's root; a copy in share/ from wherever you make the bags).
 # 16 trials in two processes (two nodes): under 3 minutes here, about 4 with the set-up.
 study:
   name: demo_kiss_vlp16
@@ -23,8 +24,8 @@ parameters:
   data.deskew: {type: bool}
 fixed: {data.max_range: 100.0}
 data:
-  train: [../demo_out/bags/train_forest]
-  test: [../demo_out/bags/test_forest]
+  train: [demo_out/bags/train_forest]
+  test: [demo_out/bags/test_forest]
   cloud_topic: /points
   ground_truth: {topic: /ground_truth}
 augmentation: {copies: 1, seed: 0}  # the paper's perturbation, one copy per sequence

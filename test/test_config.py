@@ -26,6 +26,20 @@ def test_defaults_and_paths_relative_to_the_file(tmp_path):
     assert cfg.objective.lengths == [100, 200, 300, 400, 500, 600, 700, 800]
 
 
+def test_a_path_nothing_is_beside_is_taken_from_the_working_directory(tmp_path, monkeypatch):
+    """A config used where it is installed (share/) names bags where the user stands."""
+    installed, here = tmp_path / 'share', tmp_path / 'work'
+    installed.mkdir()
+    (here / 'bags' / 'a').mkdir(parents=True)
+    (installed / 'c.yaml').write_text(yaml.safe_dump(MINIMAL))
+    monkeypatch.chdir(here)
+    cfg = load_config(installed / 'c.yaml')
+    assert cfg.resolve('bags/a') == here / 'bags' / 'a'
+    assert cfg.resolve('bags/missing') == installed / 'bags' / 'missing'  # named as before
+    (installed / 'bags' / 'a').mkdir(parents=True)
+    assert cfg.resolve('bags/a') == installed / 'bags' / 'a'  # beside the config first
+
+
 def test_paper_augmentation_defaults_from_copies_alone():
     cfg = parse_config(_with(augmentation={'copies': 4}))
     aug = cfg.augmentation
