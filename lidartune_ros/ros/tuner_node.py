@@ -38,6 +38,7 @@ if TYPE_CHECKING:  # annotations only
 
 LOG = logging.getLogger('lidartune')
 CONTROL, RUN, PAUSE, STOP = 'control', 'run', 'pause', 'stop'  # the study's steering attribute
+SPIN_S = 0.1  # how long the tuner node's spinning waits for work before it looks to end
 PATH_FRAME = 'map'  # of the paths: rviz's fixed frame (rviz/lidartune.rviz)
 SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out', 'workers': 0,
             'new_study': False, 'force_resume': False, 'pool_worker': False, 'network': '',
@@ -275,8 +276,15 @@ def serve(study: Callable[[TunerNode], int], args: list[str] | None = None,
     node = TunerNode(overrides or {})
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    # ~/stop, ~/pause, ~/resume and the parameters answer at any time, mid-trial too
-    spinner = threading.Thread(target=executor.spin, name='lidartune_tuner', daemon=True)
+    # ~/stop, ~/pause, ~/resume and the parameters answer at any time, mid-trial too; the
+    # spinning ends before the executor is shut down (its shutdown destroys what a spin
+    # still waiting on a busy machine then touches: InvalidHandle in that thread)
+    done = threading.Event()
+
+    def spin() -> None:
+        while not done.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_S)
+    spinner = threading.Thread(target=spin, name='lidartune_tuner', daemon=True)
     spinner.start()
     rosout = RosoutHandler(node)
     LOG.addHandler(rosout)
@@ -284,7 +292,8 @@ def serve(study: Callable[[TunerNode], int], args: list[str] | None = None,
         return study(node)
     finally:
         LOG.removeHandler(rosout)
+        done.set()
+        spinner.join()
         executor.shutdown()
-        spinner.join(5.0)
         node.destroy_node()
         rclpy.try_shutdown()
