@@ -1,5 +1,6 @@
 """Parallel workers on one study: local SQLite and a real PostgreSQL server (127.0.0.1:5432)."""
 
+import os
 import signal
 import subprocess
 import sys
@@ -91,9 +92,20 @@ def test_worker_killed_mid_trial_is_failed_stale_and_retried(tmp_path, small_bag
                 return None
             busy = {t.user_attrs.get('worker', '').rsplit(':', 1)[-1] for t in running}
             return next((int(pid) for pid in found if pid in busy), None)
-        assert wait_for(lambda: worker_in_a_trial() is not None, 120, 0.1)
-        victim = worker_in_a_trial()
-        subprocess.run(['kill', f'-{signal.SIGKILL.value}', str(victim)])
+
+        def killed_in_a_trial() -> bool:
+            """SIGKILL a pool worker frozen while its trial still runs (not one that has
+            just told its trial's result)."""
+            victim = worker_in_a_trial()
+            if victim is None:
+                return False
+            os.kill(victim, signal.SIGSTOP)
+            if worker_in_a_trial() == victim:
+                os.kill(victim, signal.SIGKILL)
+                return True
+            os.kill(victim, signal.SIGCONT)
+            return False
+        assert wait_for(killed_in_a_trial, 120, 0.1)
         log, _ = proc.communicate(timeout=600)
     finally:
         proc.kill()
