@@ -156,8 +156,8 @@ def test_ros2_launch_starts_a_bundled_node_as_kiss_icp_s_launch_file_does(worksp
     try:
         voxel = _until_answered(workspace, 'param', 'get', '--no-daemon', '--timeout', '10',
                                 '/kiss_icp_node', 'mapping.voxel_size')
-        topics = _ros2(workspace, 'node', 'info', '--no-daemon', '--spin-time', '3',
-                       '/kiss_icp_node')
+        topics = _until_answered(workspace, 'node', 'info', '--no-daemon', '--spin-time', '3',
+                                 '/kiss_icp_node')  # discovery is slow on a busy machine
     finally:
         node.send_signal(signal.SIGINT)
         node.communicate(timeout=60)
