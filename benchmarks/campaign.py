@@ -462,6 +462,10 @@ def main() -> int:
     except CampaignError as err:
         print(f'campaign: error: {err}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print('campaign: interrupted: the running trial is drawn again at the next advance',
+              file=sys.stderr)
+        return 130
     return 0
 
 
