@@ -17,10 +17,10 @@ from lidartune_ros.config.schema import (
 def _bag_output_arguments(p: argparse.ArgumentParser) -> None:
     """The flags of a command that writes bags: storage plug-in and metadata version."""
     p.add_argument('--storage', choices=BAG_STORAGES, default='sqlite3',
-                   help='rosbag2 storage plug-in (default: sqlite3)')
+                   help='rosbag2 storage plug-in')
     p.add_argument('--bag-version', type=int, choices=BAG_VERSIONS, default=DEFAULT_BAG_VERSION,
                    help='rosbag2 metadata version: 8 opens in Humble, Iron and Jazzy; 9 only '
-                        f'in Jazzy and newer (default: {DEFAULT_BAG_VERSION})')
+                        'in Jazzy and newer')
 
 
 def _lengths(text: str) -> list[float]:
@@ -45,7 +45,8 @@ def _mount(text: str) -> list[float]:
 
 
 class _Help(argparse.HelpFormatter):
-    """Each flag's default after its help, unless the help tells it or there is none."""
+    """Each flag's default after its help, unless the help tells it or there is none
+    (argparse's ArgumentDefaultsHelpFormatter prints None and False too)."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ''
@@ -81,7 +82,7 @@ def _simulate_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--seed', type=int, default=0, help='the scene\'s and the noise\'s')
     _bag_output_arguments(p)
     p.add_argument('--motion', choices=['car', 'handheld'], default='car',
-                   help='a car on the terrain, or a walker\'s 6-DoF gait (default: car)')
+                   help='a car on the terrain, or a walker\'s 6-DoF gait')
     p.add_argument('--from-rest-s', type=float, metavar='S',
                    help='the car starts standing and reaches its speed in S seconds; 0: at '
                         'speed from the first sweep (default: 2)')
@@ -94,7 +95,7 @@ def _simulate_parser(sub: argparse._SubParsersAction) -> None:
                         'extrinsic x-y-z], on /tf_static as lidar <- imu (default: '
                         '0,0,0,0,0,0)')
     p.add_argument('--imu-model', choices=['consumer-mems', 'industrial-mems'],
-                   default='consumer-mems', help='IMU noise densities (default: consumer-mems)')
+                   default='consumer-mems', help='IMU noise densities')
 
 
 def _import_kitti_parser(sub: argparse._SubParsersAction) -> None:
@@ -116,9 +117,8 @@ def _augment_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('out_dir', help='the folder the copies are written into')
     for knob in fields(AugmentConfig):  # the config's knobs, its defaults and help
         p.add_argument('--' + knob.name.replace('_', '-'), type=type(knob.default),
-                       default=knob.default, help=f'{knob.metadata["help"]} (default: '
-                       f'{knob.default})', **({'choices': AUGMENT_MODELS}
-                                              if knob.name == 'model' else {}))
+                       default=knob.default, help=knob.metadata['help'],
+                       **({'choices': AUGMENT_MODELS} if knob.name == 'model' else {}))
     p.add_argument('--cloud-topic', default='/points', help='the scans\' topic in IN_BAG')
     p.add_argument('--gt-topic', default='/ground_truth',
                    help='the ground truth\'s topic in IN_BAG')

@@ -22,6 +22,7 @@ from lidartune_ros.config.schema import (
     TargetConfig,
     TunerConfig,
     aggregate_rule,
+    resolve_path,
 )
 from lidartune_ros.errors import ConfigError
 
@@ -230,7 +231,7 @@ def parse_config(data: Any, base_dir: Path = Path('.')) -> TunerConfig:
     return dataclasses.replace(cfg, base_dir=base_dir)
 
 
-def _launched(target: TargetConfig, base_dir: Path | None) -> TargetConfig:
+def _launched(target: TargetConfig, base_dir: Path) -> TargetConfig:
     """``target.launch`` as the command that starts the node: ``ros2 launch ...``."""
     launch = target.launch
     if target.command:
@@ -238,9 +239,7 @@ def _launched(target: TargetConfig, base_dir: Path | None) -> TargetConfig:
     if not launch.params_argument:
         raise ConfigError('target.launch.params_argument: the launch argument that takes a '
                           'params file (kiss-icp, rko_lio: config_file)')
-    path = Path(launch.file).expanduser()
-    if not path.is_absolute() and base_dir is not None:
-        path = base_dir / path
+    path = resolve_path(base_dir, launch.file)
     if path.is_file():
         where = [str(path)]
     elif launch.file.count('/') == 1 and not launch.file.startswith(('.', '~')):

@@ -235,14 +235,19 @@ class TunerConfig:
     base_dir: Path = Path('.')
 
     def resolve(self, path: str) -> Path:
-        """A path from the config, relative to the config file's directory; where nothing is
-        there but something is in the working directory (a config used from its installed
-        ``share/``), relative to the working directory."""
-        given = Path(path).expanduser()
-        beside = (self.base_dir / given).resolve()
-        if given.is_absolute() or beside.exists() or not given.exists():
-            return beside
-        return given.resolve()
+        """A path from the config (see :func:`resolve_path`)."""
+        return resolve_path(self.base_dir, path)
+
+
+def resolve_path(base_dir: Path, path: str) -> Path:
+    """``path`` relative to the config file's directory ``base_dir``; where nothing is there
+    but something is in the working directory (a config used from its installed ``share/``),
+    relative to the working directory."""
+    given = Path(path).expanduser()
+    beside = (base_dir / given).resolve()
+    if given.is_absolute() or beside.exists() or not given.exists():
+        return beside
+    return given.resolve()
 
 
 CHOICES = {'study.sampler.type': ('tpe', 'random', 'gp', 'auto'),

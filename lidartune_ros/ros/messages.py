@@ -71,9 +71,7 @@ def to_odometry_msg(pose: np.ndarray, stamp: Time, frame_id: str, child_frame_id
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
-    p, (xyz, quat) = msg.pose.pose, position_quaternion(pose)
-    p.position.x, p.position.y, p.position.z = xyz
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = quat
+    _set_pose(msg.pose.pose, pose)
     cov = np.zeros(36)
     cov[[0, 7, 14]] = position_cov
     cov[[21, 28, 35]] = orientation_cov
@@ -94,11 +92,16 @@ def to_path_msg(traj: 'Trajectory', frame_id: str) -> Path:
             continue
         stamped = PoseStamped()
         stamped.header.frame_id, stamped.header.stamp = frame_id, ns_to_stamp(int(stamp))
-        p, (xyz, quat) = stamped.pose, position_quaternion(start @ pose)
-        p.position.x, p.position.y, p.position.z = xyz
-        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = quat
+        _set_pose(stamped.pose, start @ pose)
         msg.poses.append(stamped)
     return msg
+
+
+def _set_pose(msg, pose: np.ndarray) -> None:
+    """A geometry_msgs/Pose ``msg`` set to the 4x4 ``pose``."""
+    (msg.position.x, msg.position.y, msg.position.z), \
+        (msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w) = \
+        position_quaternion(pose)
 
 
 def type_name(msg_class: type) -> str:
