@@ -148,7 +148,7 @@ def reselect(out: Path, cfg: dict, how: str) -> tuple[int, float]:
     from lidartune_ros.data.bag import read_sequence
     from lidartune_ros.data.ground_truth import GroundTruthSource
     from lidartune_ros.metrics import kitti_rte
-    from lidartune_ros.tuning.evaluator import aggregate
+    from lidartune_ros.tuning.objective import aggregate
     name = cfg['study']['name']
     study = optuna.load_study(study_name=name, storage=f'sqlite:///{out / name / "study.db"}')
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]

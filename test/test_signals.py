@@ -16,7 +16,7 @@ SCRIPT = textwrap.dedent('''
     from lidartune_ros import cli
     from lidartune_ros.report import html
     from lidartune_ros.ros import tuner_node
-    from lidartune_ros.tuning import evaluator, study
+    from lidartune_ros.tuning import evaluator, final
 
     phase = sys.argv[1]
 
@@ -40,7 +40,7 @@ SCRIPT = textwrap.dedent('''
     elif phase == 'between trials':
         hooked(tuner_node.TunerNode, 'trial_finished', lambda n: n == 2)
     elif phase == 'final evaluation':
-        hooked(study.Tuner, 'evaluate_split', lambda n: n == 1)
+        hooked(final, 'evaluate_split', lambda n: n == 1)
     elif phase == 'writing the report':
         hooked(html, 'write_report', lambda n: n == 1)
     sys.exit(cli.main(['tune', sys.argv[2], '--out', sys.argv[3]]))

@@ -18,7 +18,8 @@ from lidartune_ros.errors import ConfigError
 from lidartune_ros.metrics import MetricResult
 from lidartune_ros.ros.target import ParamInfo
 from lidartune_ros.tuning.dataset import Data
-from lidartune_ros.tuning.evaluator import SequenceScore, aggregate
+from lidartune_ros.tuning.evaluator import SequenceScore
+from lidartune_ros.tuning.objective import aggregate
 from lidartune_ros.tuning.study import Tuner
 
 
@@ -208,7 +209,7 @@ class NanEvaluator(FakeEvaluator):
 
 def test_a_nan_objective_fails_with_a_reason_and_counts(tmp_path):
     tuner, _ = _tuner(tmp_path, n_runs=1, n_trials=4)
-    tuner.evaluator = NanEvaluator()
+    tuner.objective.evaluator = NanEvaluator()  # what the trials run
     tuner.run(4)  # returns: every FAIL counts toward n_trials
     trials = tuner.study.trials
     assert len(trials) == 4 and trials[0].state == optuna.trial.TrialState.COMPLETE

@@ -32,7 +32,16 @@ from lidartune_ros.report.outputs import (  # noqa: E402
     best_trial,
     summary_cells,
 )
-from lidartune_ros.study_attrs import DEFINITION, SUMMARY  # noqa: E402
+from lidartune_ros.study_attrs import (  # noqa: E402
+    BASELINE,
+    DEFINITION,
+    FAIL_REASON,
+    LENGTHS,
+    METRIC,
+    STEPS,
+    SUMMARY,
+    UNIT,
+)
 
 COMPLETE = optuna.trial.TrialState.COMPLETE
 _TEMPLATES = jinja2.Environment(loader=jinja2.PackageLoader('lidartune_ros.report'),
@@ -81,7 +90,7 @@ def _intermediate(study: optuna.Study, label: str, folder: Path) -> Figure | Non
                 color='0.6' if pruned else 'C0', ms=4, lw=0.8)
     ax.plot([], [], 'o-', color='C0', label='completed')
     ax.plot([], [], 'x--', color='0.6', label='pruned')
-    ax.set_xlabel(f"{study.user_attrs.get('steps', 'training run')} (step)")
+    ax.set_xlabel(f"{study.user_attrs.get(STEPS, 'training run')} (step)")
     ax.set_ylabel(label)
     ax.xaxis.get_major_locator().set_params(integer=True)
     ax.legend()
@@ -238,7 +247,7 @@ def _pareto(study: optuna.Study, label: str, folder: Path) -> Figure | None:
 
 def _parameter_table(study: optuna.Study) -> dict | None:
     """Baseline (trial 0, the node's own values) and best values side by side."""
-    base = next((t for t in study.trials if t.user_attrs.get('baseline')), None)
+    base = next((t for t in study.trials if t.user_attrs.get(BASELINE)), None)
     best = best_trial(study)
     if base is None and best is None:
         return None
@@ -281,7 +290,7 @@ def _figures(out: Path, study: optuna.Study, metric: str, label: str,
                for row in rows]
     if metric == 'kitti':
         images.append(('KITTI error vs segment length',
-                       _segment_errors(out, rows, study.user_attrs.get('lengths', []), folder)))
+                       _segment_errors(out, rows, study.user_attrs.get(LENGTHS, []), folder)))
     images.append(('Pareto front', _pareto(study, label, folder)))
     return [(title, *figure) for title, figure in images if figure]
 
@@ -290,11 +299,11 @@ def write_report(out: Path, study: optuna.Study) -> Path:
     """Write ``out/report.html`` and its PNGs from the study (and its trajectories in out)."""
     summary = _summary(out, study)
     attrs = study.user_attrs
-    metric = attrs.get('metric') or (summary or {}).get('metric', 'objective')
-    unit = attrs.get('unit') or (summary or {}).get('unit', '')
+    metric = attrs.get(METRIC) or (summary or {}).get('metric', 'objective')
+    unit = attrs.get(UNIT) or (summary or {}).get('unit', '')
     label = f'{metric} [{unit}]' if unit else metric
     rows = summary['rows'] if summary else []
-    reasons = Counter(t.user_attrs.get('fail_reason', 'pruned' if t.state.name == 'PRUNED'
+    reasons = Counter(t.user_attrs.get(FAIL_REASON, 'pruned' if t.state.name == 'PRUNED'
                                        else '') for t in study.trials
                       if t.state.name in ('FAIL', 'PRUNED'))
     note = ('No final evaluation yet (the study runs, or stopped before one): the figures '

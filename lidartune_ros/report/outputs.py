@@ -16,6 +16,7 @@ from lidartune_ros.atomic import atomic_open, write_atomic
 from lidartune_ros.data.trajectory import Trajectory, write_tum
 from lidartune_ros.errors import LidartuneError, one_line
 from lidartune_ros.storage_url import STORAGE_ENV, make_storage, mask_url, scrub, sqlite_url
+from lidartune_ros.study_attrs import FAIL_REASON, LENGTHS, METRIC, STEPS, TARGET_NODE, UNIT
 
 STUDY_REF = 'study.json'  # OUT/study.json: which study, in which storage (masked)
 
@@ -29,8 +30,7 @@ def label_study(study: optuna.Study, metric: str, unit: str, multi_objective: bo
         with warnings.catch_warnings():  # experimental since Optuna 3.2, and still there
             warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
             study.set_metric_names(names)
-    attrs = {'metric': metric, 'unit': unit, 'target_node': node, 'lengths': list(lengths),
-             'steps': steps}
+    attrs = {METRIC: metric, UNIT: unit, TARGET_NODE: node, LENGTHS: list(lengths), STEPS: steps}
     for key, value in attrs.items():
         if study.user_attrs.get(key) != value:
             study.set_user_attr(key, value)
@@ -101,7 +101,7 @@ def write_trials_csv(path: Path, study: optuna.Study) -> None:
             value = '' if t.values is None else ';'.join(str(v) for v in t.values)
             writer.writerow([t.number, t.state.name, value,
                              *(t.params.get(n, '') for n in names), duration,
-                             t.user_attrs.get('fail_reason', '')])
+                             t.user_attrs.get(FAIL_REASON, '')])
 
 
 Row = tuple[str, str, float | None, float | None]  # sequence, split, baseline, tuned (None: FAIL)

@@ -1,16 +1,14 @@
 """Every output of a finished (or interrupted) study, written from what the study found."""
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import optuna
 
-from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.errors import StudyError
+from lidartune_ros.report.outcome import Outcome
 from lidartune_ros.report.outputs import (
-    Row,
     best_trial,
     write_best_params,
     write_summary,
@@ -19,18 +17,6 @@ from lidartune_ros.report.outputs import (
     write_trials_csv,
 )
 from lidartune_ros.study_attrs import SUMMARY
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """What the final evaluation found: a table row per sequence (baseline and best values),
-    why a run failed, and the trajectories by label (``gt``, ``baseline``, ``best``) and
-    sequence. ``evaluated`` False: the train rows are the trials' own scores (interrupted)."""
-
-    rows: Sequence[Row]
-    failures: Mapping[str, str] = field(default_factory=dict)
-    trajectories: Mapping[str, Mapping[str, Trajectory]] = field(default_factory=dict)
-    evaluated: bool = True
 
 
 def chosen_trial(out: Path, study: optuna.Study) -> optuna.trial.FrozenTrial:

@@ -31,13 +31,14 @@ from lidartune_ros.ros.environment import with_shm_profile
 from lidartune_ros.ros.messages import to_path_msg
 from lidartune_ros.ros.network import network_mode, user_domain
 from lidartune_ros.storage_url import STORAGE_ENV, mask_url
+from lidartune_ros.study_attrs import CONTROL, FAIL_REASON
 from lidartune_ros.tuning.workers import FILE_SCHEMES, spawn_workers, worker_seed
 
 if TYPE_CHECKING:  # annotations only
     from lidartune_ros.tuning.study import Tuner
 
 LOG = logging.getLogger('lidartune')
-CONTROL, RUN, PAUSE, STOP = 'control', 'run', 'pause', 'stop'  # the study's steering attribute
+RUN, PAUSE, STOP = 'run', 'pause', 'stop'  # the study's steering attribute
 SPIN_S = 0.1  # how long the tuner node's spinning waits for work before it looks to end
 PATH_FRAME = 'map'  # of the paths: rviz's fixed frame (rviz/lidartune.rviz)
 SETTINGS = {'config': '', 'n_trials': 0, 'storage': '', 'study': '', 'out': 'out', 'workers': 0,
@@ -125,7 +126,7 @@ class TunerNode(Node):
             return self.steering
         return self.study.user_attrs.get(CONTROL, RUN)
 
-    # -- study.Control ------------------------------------------------------------------
+    # -- tuning.control.Control ------------------------------------------------------------------
     def started(self, tuner: 'Tuner') -> None:
         """Steer ``tuner``'s study; the pool workers start on it."""
         LOG.info('this tuner (%s) on ROS_DOMAIN_ID %d', self.get_fully_qualified_name(),
@@ -158,7 +159,7 @@ class TunerNode(Node):
 
     def trial_finished(self, study, trial, best) -> None:
         msg = {'number': trial.number, 'state': trial.state.name, 'values': trial.values,
-               'params': trial.params, 'fail_reason': trial.user_attrs.get('fail_reason', ''),
+               'params': trial.params, 'fail_reason': trial.user_attrs.get(FAIL_REASON, ''),
                'best_number': None if best is None else best.number,
                'best_value': None if best is None else best.values[0]}
         self.trial_pub.publish(String(data=json.dumps(msg)))

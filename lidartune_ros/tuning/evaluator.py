@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from lidartune_ros.config.schema import TunerConfig, aggregate_rule
+from lidartune_ros.config.schema import TunerConfig
 from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.errors import LidartuneError, MetricError, NodeError, ReplayError
@@ -38,20 +38,6 @@ def check_diverged(traj: Trajectory, max_step_m: float) -> None:
         if steps.max() > max_step_m:
             raise ReplayError(f'diverged: jump of {steps.max():.1f} m between two scans '
                               f'(replay.max_step_m = {max_step_m:g})')
-
-
-def aggregate(values: list[float], how: str, k: float = 1.0) -> float:
-    """``mean`` (the paper), ``max``, ``mean+k*std`` or ``gmean`` over sequences and copies.
-
-    ``gmean`` (geometric mean) weighs every sequence by its relative change, so one sequence
-    with a large error (a failing highway run) does not outweigh the others.
-    """
-    kind, factor = aggregate_rule(how, k)
-    if kind == 'max':
-        return float(np.max(values))
-    if kind == 'gmean':
-        return float(np.exp(np.mean(np.log(np.maximum(values, 1e-12)))))
-    return float(np.mean(values) + factor * np.std(values))
 
 
 class Evaluator:

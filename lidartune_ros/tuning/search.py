@@ -10,6 +10,7 @@ import numpy as np
 import optuna
 
 from lidartune_ros.config.schema import ParamSpec, PrunerConfig, SamplerConfig
+from lidartune_ros.study_attrs import SCAN_RATE_VIOLATION
 
 LOG = logging.getLogger('lidartune')
 Constraints = Callable[[optuna.trial.FrozenTrial], tuple[float]] | None
@@ -18,7 +19,7 @@ GP_MAX_PARAMS = 10  # ``auto``: GP up to this many parameters, at most one of th
 
 def scan_rate_constraint(trial: optuna.trial.FrozenTrial) -> tuple[float]:
     """<= 0 when the node kept up with ``objective.min_scans_per_s`` (set by the objective)."""
-    return (trial.user_attrs.get('scan_rate_violation', 0.0),)
+    return (trial.user_attrs.get(SCAN_RATE_VIOLATION, 0.0),)
 
 
 def _tpe(cfg: SamplerConfig, constraints: Constraints) -> optuna.samplers.BaseSampler:

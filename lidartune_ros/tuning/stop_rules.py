@@ -5,13 +5,15 @@ from collections.abc import Sequence
 
 from optuna.trial import FrozenTrial, TrialState
 
+from lidartune_ros.study_attrs import BASELINE, FAIL_REASON
+
 INTERRUPTED = 'interrupted'
 
 
 def _failed_by_us(trial: FrozenTrial) -> bool:
     """FAIL with a reason of ours; not a dead worker's stale trial, not a Ctrl-C."""
     return (trial.state == TrialState.FAIL
-            and trial.user_attrs.get('fail_reason', INTERRUPTED) != INTERRUPTED)
+            and trial.user_attrs.get(FAIL_REASON, INTERRUPTED) != INTERRUPTED)
 
 
 def _kind(reason: str) -> str:
@@ -26,9 +28,9 @@ def why_stop(trials: Sequence[FrozenTrial], max_consecutive_fails: int) -> str |
     ``max_consecutive_fails`` finished trials (0 = never) all failed for the same reason.
     """
     for trial in trials:
-        if trial.user_attrs.get('baseline') and _failed_by_us(trial):
+        if trial.user_attrs.get(BASELINE) and _failed_by_us(trial):
             return (f'the baseline (trial {trial.number}, the node\'s own parameters) failed: '
-                    f'{trial.user_attrs["fail_reason"]}; every trial would fail the same way, '
+                    f'{trial.user_attrs[FAIL_REASON]}; every trial would fail the same way, '
                     f'fix that first')
     if max_consecutive_fails < 1:
         return None
@@ -38,8 +40,8 @@ def why_stop(trials: Sequence[FrozenTrial], max_consecutive_fails: int) -> str |
                       key=lambda t: t.datetime_complete)
     last = finished[-max_consecutive_fails:]
     if (len(last) == max_consecutive_fails and all(_failed_by_us(t) for t in last)
-            and len({_kind(t.user_attrs['fail_reason']) for t in last}) == 1):
+            and len({_kind(t.user_attrs[FAIL_REASON]) for t in last}) == 1):
         return (f'{len(last)} trials in a row failed the same way '
                 f'(study.max_consecutive_fails = {max_consecutive_fails}): '
-                f'{last[-1].user_attrs["fail_reason"]}')
+                f'{last[-1].user_attrs[FAIL_REASON]}')
     return None

@@ -1,35 +1,30 @@
-"""The tuning loop: sequences -> augmentation -> target node -> metric -> Optuna study."""
+"""The tuning loop: ask a trial, run the objective, tell the study; then the final
+evaluation and the outputs."""
 
 import contextlib
 import logging
 import time
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import optuna
 import yaml
 
 from lidartune_ros.atomic import write_atomic
 from lidartune_ros.config.schema import TunerConfig
-from lidartune_ros.data.sequence import Sequence
-from lidartune_ros.data.trajectory import Trajectory
-from lidartune_ros.errors import (
-    ConfigError,
-    LidartuneError,
-    MetricError,
-    StudyError,
-)
+from lidartune_ros.errors import ConfigError, LidartuneError, StudyError
 from lidartune_ros.metrics import unit_of
 from lidartune_ros.ports import as_declared
-from lidartune_ros.progress import scan_bar
 from lidartune_ros.report import outputs as report
-from lidartune_ros.report.write import Outcome, chosen_trial, write_outputs
+from lidartune_ros.report.write import chosen_trial, write_outputs
 from lidartune_ros.storage_url import mask_url
+from lidartune_ros.study_attrs import BASELINE, FAIL_REASON, WARM_START
+from lidartune_ros.tuning import final
+from lidartune_ros.tuning.control import Control, NoControl
 from lidartune_ros.tuning.definition import study_definition
-from lidartune_ros.tuning.evaluator import Evaluator, SequenceScore, aggregate
+from lidartune_ros.tuning.evaluator import Evaluator
+from lidartune_ros.tuning.objective import Objective, trial_name
 from lidartune_ros.tuning.result import StudyResult
 from lidartune_ros.tuning.search import make_sampler, trial_seed
 from lidartune_ros.tuning.space import (
@@ -38,59 +33,16 @@ from lidartune_ros.tuning.space import (
     infer_space,
     space_table,
     space_yaml,
-    suggest,
 )
 from lidartune_ros.tuning.stop_rules import INTERRUPTED, why_stop
 from lidartune_ros.tuning.storage import open_study
 from lidartune_ros.tuning.warm_start import warm_start
-from lidartune_ros.tuning.workers import (
-    TrialGate,
-    counted_trials,
-    heartbeat,
-    run_shared,
-    worker_id,
-)
+from lidartune_ros.tuning.workers import TrialGate, counted_trials, heartbeat, run_shared
 
 if TYPE_CHECKING:  # annotations only
     from lidartune_ros.tuning.dataset import Data
 
 LOG = logging.getLogger('lidartune')
-
-
-class Control(Protocol):
-    """How the outside world watches and steers a running study (the tuner's ROS side)."""
-
-    def started(self, tuner: 'Tuner') -> None:
-        """The study is open, no trial run yet."""
-
-    def stopped(self, finished: bool) -> None:
-        """The loop is over: ``finished``, or interrupted."""
-
-    def run_finished(self, trial: int, seq: Sequence, score: SequenceScore) -> None:
-        """Trial ``trial`` has run ``seq`` (an augmented copy or a recording)."""
-
-    def trial_finished(self, study: optuna.Study, trial: optuna.trial.FrozenTrial,
-                       best: optuna.trial.FrozenTrial | None) -> None: ...
-
-    def hold(self) -> bool:
-        """Block while paused; return True when the study should stop."""
-
-
-class NoControl:
-    def started(self, tuner) -> None:
-        pass
-
-    def stopped(self, finished: bool) -> None:
-        pass
-
-    def run_finished(self, trial, seq, score) -> None:
-        pass
-
-    def trial_finished(self, study, trial, best) -> None:
-        pass
-
-    def hold(self) -> bool:
-        return False
 
 
 class Tuner:
@@ -109,6 +61,7 @@ class Tuner:
             cfg = self.cfg = replace(cfg, parameters=self._infer_space())
         check_against_node(cfg.parameters, cfg.fixed, self.node_info, evaluator.target.name)
         self.baseline = baseline(cfg.parameters, self.node_info)
+        self.objective = Objective(cfg, evaluator, data, self.control)
         self.warm = [p for p in warm_start(cfg.study.warm_start, cfg.study.warm_start_k,
                                            cfg.parameters, cfg.resolve) if p != self.baseline]
         obj = cfg.objective
@@ -123,7 +76,7 @@ class Tuner:
         self.study_name = self.study.study_name
         report.label_study(self.study, obj.metric, unit_of(obj.metric), obj.multi_objective,
                            evaluator.target.name, obj.lengths if obj.metric == 'kitti' else (),
-                           steps='scans replayed' if self._in_run() else 'training run')
+                           steps='scans replayed' if self.objective.in_run() else 'training run')
         out.mkdir(parents=True, exist_ok=True)
         report.write_study_ref(out, self.study_name, mask_url(storage))
 
@@ -141,87 +94,6 @@ class Tuner:
         write_atomic(self.out / 'space.yaml', yaml.safe_dump(space_yaml(space), sort_keys=False))
         return space
 
-    # -- the trial ----------------------------------------------------------------------
-    def order(self, trial: optuna.Trial) -> list[int]:
-        """Training runs in order; shuffled per trial for the Wilcoxon pruner (its docs)."""
-        order = list(range(len(self.data.train)))
-        if self.cfg.study.pruner.type == 'wilcoxon':
-            np.random.default_rng([self.cfg.study.sampler.seed, trial.number]).shuffle(order)
-        return order
-
-    def _in_run(self) -> int:
-        """Scans between the pruner's looks inside a run; 0: once per run (the steps are
-        then the runs; the Wilcoxon pruner compares runs, so it always has them)."""
-        obj, pruner = self.cfg.objective, self.cfg.study.pruner.type
-        return 0 if obj.multi_objective or pruner in ('none', 'wilcoxon') else obj.report_every
-
-    def _looks(self, trial: optuna.Trial, seq: Sequence, replayed: list[int],
-               tick: Callable[[int], None]) -> Callable[[int], None]:
-        """The replay's progress: the bar, and every ``objective.report_every`` scans the
-        run's error so far reported at step = the scans this trial has replayed (the same
-        runs in the same order: the same steps in every trial)."""
-        every, offset = self._in_run(), replayed[0]
-
-        def progress(done: int) -> None:
-            tick(done)
-            replayed[0] = offset + done
-            if not every or done % every or done >= len(seq.stamps_ns):
-                return
-            value = self.evaluator.partial(seq)
-            if value is not None:
-                trial.report(value, offset + done)
-                if trial.should_prune():
-                    raise optuna.TrialPruned(f'pruned at scan {done} of {seq.name}')
-        return progress
-
-    def objective(self, trial: optuna.Trial) -> float | tuple[float, float]:
-        trial.set_user_attr('worker', worker_id())
-        values = suggest(trial, self.cfg.parameters)
-        obj = self.cfg.objective
-        replayed = [0]  # scans replayed in this trial, kept as the user attribute 'scans'
-        try:
-            scores = []
-            for index in self.order(trial):
-                seq = self.data.train[index]
-                with scan_bar(len(seq.stamps_ns), f'{_trial_name(trial)} {seq.name}',
-                              self._eta) as tick:
-                    score = self.evaluator.score(seq, values,
-                                                 self._looks(trial, seq, replayed, tick))
-                scores.append(score)
-                self.control.run_finished(trial.number, seq, score)
-                trial.set_user_attr(f'seq.{seq.name}', score.value)
-                LOG.info('  trial %d  %-28s %s = %.4f  (%.1f s, %.1f ms/scan)', trial.number,
-                         seq.name, obj.metric, score.value, score.wall_s,
-                         1e3 * score.mean_scan_s)
-                if not obj.multi_objective:  # step: the run, or the scans replayed so far
-                    trial.report(score.value, replayed[0] if self._in_run() else index)
-                    if trial.should_prune():
-                        raise optuna.TrialPruned(f'pruned after {seq.name}')
-            scan_s = sum(s.mean_scan_s for s in scores) / len(scores)
-            trial.set_user_attr('mean_scan_ms', 1e3 * scan_s)
-            if obj.min_scans_per_s:
-                trial.set_user_attr('scan_rate_violation', scan_s - 1.0 / obj.min_scans_per_s)
-            value = aggregate([s.value for s in scores], obj.aggregate, obj.k)
-            if not np.isfinite(value):
-                raise MetricError(f'the objective ({obj.aggregate} of the runs) is {value}')
-            return (value, 1e3 * scan_s) if obj.multi_objective else value
-        except LidartuneError as err:
-            trial.set_user_attr('fail_reason', str(err))
-            LOG.warning('  trial %d FAIL: %s', trial.number, err)
-            raise
-        except optuna.TrialPruned:
-            raise
-        except Exception as err:  # noqa: BLE001 - a bug of ours: FAIL with the reason, counted
-            reason = f'internal error: {type(err).__name__}: {err}'
-            trial.set_user_attr('fail_reason', reason)
-            LOG.exception('  trial %d FAIL: %s', trial.number, reason)
-            raise LidartuneError(reason) from err
-        except KeyboardInterrupt:
-            trial.set_user_attr('fail_reason', INTERRUPTED)
-            raise
-        finally:
-            trial.set_user_attr('scans', replayed[0])
-
     def _log_trial(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
         best = report.best_trial(study)
         value = 'n/a' if trial.values is None else '/'.join(f'{v:.4f}' for v in trial.values)
@@ -231,15 +103,15 @@ class Tuner:
         per_trial = (time.monotonic() - self._started) / self._done_here
         remaining = max(self.cfg.study.n_trials - counted, 0)
         eta = remaining * per_trial / self.cfg.study.workers
-        self._eta = f'study ETA {_duration(eta)}'
-        LOG.info('%s %s value=%s best=%s  [%d/%d, ETA %s]  %s', _trial_name(trial),
+        self.objective.eta = f'study ETA {_duration(eta)}'
+        LOG.info('%s %s value=%s best=%s  [%d/%d, ETA %s]  %s', trial_name(trial),
                  trial.state.name, value, best_txt, counted, self.cfg.study.n_trials,
                  _duration(eta), _params_text(trial.params))
 
     def run(self, n_trials: int, timeout_min: float = 0.0) -> None:
         """Run until the study holds ``n_trials`` trials, shared with any other worker; with
         ``timeout_min``, start no trial after that many minutes (the running one finishes)."""
-        self._started, self._done_here, self._eta = time.monotonic(), 0, ''
+        self._started, self._done_here = time.monotonic(), 0
         deadline = self._started + 60.0 * timeout_min if timeout_min else float('inf')
         gate = TrialGate(self.storage, self.study_name)
         with gate():
@@ -253,17 +125,17 @@ class Tuner:
         """The trials to enqueue: in a new study the node's own values (trial 0), then the
         best of earlier studies; in a resumed one those of them a signal cut short every
         time they ran (the sampler draws its own trials again, not these)."""
-        planned = [(self.baseline, {'baseline': True})] + [
-            (params, {'warm_start': True}) for params in self.warm]
+        planned = [(self.baseline, {BASELINE: True})] + [
+            (params, {WARM_START: True}) for params in self.warm]
         if not trials:
             return planned
 
         def cut_short(params: dict, attrs: dict) -> bool:
             (kind,) = attrs
             runs = [t for t in trials if t.user_attrs.get(kind) and
-                    (kind == 'baseline' or t.params == params)]
+                    (kind == BASELINE or t.params == params)]
             return bool(runs) and all(t.state == optuna.trial.TrialState.FAIL and
-                                      t.user_attrs.get('fail_reason') == INTERRUPTED
+                                      t.user_attrs.get(FAIL_REASON) == INTERRUPTED
                                       for t in runs)
         return [(params, attrs) for params, attrs in planned if cut_short(params, attrs)]
 
@@ -300,7 +172,7 @@ class Tuner:
                 frozen = self._tell(trial, state=optuna.trial.TrialState.FAIL)
             except KeyboardInterrupt:  # also one outside the objective, or while telling it
                 with contextlib.suppress(optuna.exceptions.UpdateFinishedTrialError):
-                    trial.set_user_attr('fail_reason', INTERRUPTED)  # unless already told
+                    trial.set_user_attr(FAIL_REASON, INTERRUPTED)  # unless already told
                     self._tell(trial, state=optuna.trial.TrialState.FAIL)
                 raise
         self._log_trial(self.study, frozen)
@@ -323,17 +195,6 @@ class Tuner:
         return {name: as_declared(value, getattr(self.node_info.get(name), 'type', None))
                 for name, value in {**self.cfg.fixed, **trial.params}.items()}
 
-    def evaluate_split(self, values: dict[str, Any], sequences: list[Sequence],
-                       ) -> list[SequenceScore | LidartuneError]:
-        """Each sequence's score with ``values``, or what ended its run (diverged, ...)."""
-        results: list[SequenceScore | LidartuneError] = []
-        for seq in sequences:
-            try:
-                results.append(self.evaluator.score(seq, values))
-            except LidartuneError as err:
-                results.append(err)
-        return results
-
     def finish(self, evaluate: bool = True) -> StudyResult:
         """Evaluate the best trial and write the outputs. ``evaluate`` False (stopped
         early): no replay, the trials' own train scores."""
@@ -341,56 +202,14 @@ class Tuner:
         if evaluate:
             LOG.info('final evaluation: the baseline and trial %d on %d train and %d test '
                      'sequences', chosen.number, len(self.data.train_raw), len(self.data.test))
-        outcome = self._evaluate(chosen) if evaluate else self._scored(chosen)
+        outcome = (final.evaluated(self.evaluator, self.data, self.baseline, chosen) if evaluate
+                   else final.scored(self.study, self.data, chosen))
         params = self.ros_params(chosen)
         summary = write_outputs(self.out, self.study, chosen, self.evaluator.target.name,
                                 params, self.cfg.objective.metric,
                                 unit_of(self.cfg.objective.metric), outcome)
         return StudyResult(self.study_name, self.out, chosen.number, params, outcome.rows,
                            outcome.failures, summary, outcome.evaluated, self.complete())
-
-    def _evaluate(self, chosen: optuna.trial.FrozenTrial) -> Outcome:
-        """Baseline and best replayed on every train (un-augmented) and test sequence."""
-        values = {'baseline': self.baseline, 'best': dict(chosen.params)}
-        rows, failures = [], {}
-        trajectories: dict[str, dict[str, Trajectory]] = {'gt': self._ground_truth(),
-                                                          'baseline': {}, 'best': {}}
-        for split, seqs in (('train', self.data.train_raw), ('test', self.data.test)):
-            scores = {label: self.evaluate_split(v, seqs) for label, v in values.items()}
-            for label, results in scores.items():
-                for seq, result in zip(seqs, results):
-                    if isinstance(result, SequenceScore):
-                        trajectories[label][seq.name] = result.trajectory
-                    else:
-                        LOG.warning('%s with the %s parameters: %s', seq.name, label, result)
-                        failures[f'{seq.name} ({label})'] = str(result)
-            rows += [(seq.name, split, _value(b), _value(t))
-                     for seq, b, t in zip(seqs, scores['baseline'], scores['best'])]
-        return Outcome(rows, failures, trajectories)
-
-    def _scored(self, chosen: optuna.trial.FrozenTrial) -> Outcome:
-        """Train rows from what the baseline trial and ``chosen`` scored (no replay)."""
-        base = next((t for t in self.study.get_trials(deepcopy=False)
-                     if t.user_attrs.get('baseline')), None)
-
-        def scored(trial: optuna.trial.FrozenTrial | None, name: str) -> float | None:
-            return None if trial is None else trial.user_attrs.get(f'seq.{name}')
-        rows = [(seq.name, 'train', scored(base, seq.name), scored(chosen, seq.name))
-                for seq in self.data.train_raw]
-        return Outcome(rows, trajectories={'gt': self._ground_truth()}, evaluated=False)
-
-    def _ground_truth(self) -> dict[str, Trajectory]:
-        return {seq.name: seq.gt for seq in [*self.data.train_raw, *self.data.test]
-                if seq.gt is not None}
-
-
-def _value(result: SequenceScore | LidartuneError) -> float | None:
-    return result.value if isinstance(result, SequenceScore) else None
-
-
-def _trial_name(trial: optuna.Trial | optuna.trial.FrozenTrial) -> str:
-    return f'trial {trial.number}' + (' (baseline)' if trial.user_attrs.get('baseline') else '')
-
 
 def _params_text(params: dict[str, Any]) -> str:
     return ' '.join(f'{name}={value:.4g}' if isinstance(value, float) else f'{name}={value}'

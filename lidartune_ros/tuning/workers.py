@@ -24,6 +24,7 @@ from optuna.storages import BaseStorage
 
 from lidartune_ros.guard import die_with_parent
 from lidartune_ros.storage_url import HEARTBEAT_S, driver_url, scrub, storage_file
+from lidartune_ros.study_attrs import FAIL_REASON
 from lidartune_ros.tuning.stop_rules import INTERRUPTED
 
 LOG = logging.getLogger('lidartune')
@@ -108,7 +109,7 @@ def counted_trials(trials: list[optuna.trial.FrozenTrial]) -> int:
     A trial the tuner itself fails carries a ``fail_reason``; a stale one does not.
     """
     return sum(1 for t in trials if t.state in COUNTED
-               or (t.state == FAIL and t.user_attrs.get('fail_reason', INTERRUPTED)
+               or (t.state == FAIL and t.user_attrs.get(FAIL_REASON, INTERRUPTED)
                    != INTERRUPTED))
 
 

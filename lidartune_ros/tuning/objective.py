@@ -1,0 +1,141 @@
+"""A trial's objective: its values replayed on every training run -> one score (or two)."""
+
+import logging
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+import optuna
+
+from lidartune_ros.config.schema import aggregate_rule
+from lidartune_ros.errors import LidartuneError, MetricError
+from lidartune_ros.progress import scan_bar
+from lidartune_ros.study_attrs import (
+    BASELINE,
+    FAIL_REASON,
+    MEAN_SCAN_MS,
+    SCAN_RATE_VIOLATION,
+    SCANS,
+    WORKER,
+    seq_attr,
+)
+from lidartune_ros.tuning.space import suggest
+from lidartune_ros.tuning.stop_rules import INTERRUPTED
+from lidartune_ros.tuning.workers import worker_id
+
+if TYPE_CHECKING:  # annotations only
+    from lidartune_ros.config.schema import TunerConfig
+    from lidartune_ros.data.sequence import Sequence
+    from lidartune_ros.tuning.control import Control
+    from lidartune_ros.tuning.dataset import Data
+    from lidartune_ros.tuning.evaluator import Evaluator
+
+LOG = logging.getLogger('lidartune')
+
+
+class Objective:
+    """``objective(trial)``: the aggregate error of the trial's values over the training
+    runs (and the mean ms per scan, multi-objective); reports to the pruner as it goes."""
+
+    def __init__(self, cfg: 'TunerConfig', evaluator: 'Evaluator', data: 'Data',
+                 control: 'Control') -> None:
+        self.cfg, self.evaluator, self.data, self.control = cfg, evaluator, data, control
+        self.eta = ''  # the study's ETA, shown beside each run's progress bar
+
+    def order(self, trial: optuna.Trial) -> list[int]:
+        """Training runs in order; shuffled per trial for the Wilcoxon pruner (its docs)."""
+        order = list(range(len(self.data.train)))
+        if self.cfg.study.pruner.type == 'wilcoxon':
+            np.random.default_rng([self.cfg.study.sampler.seed, trial.number]).shuffle(order)
+        return order
+
+    def in_run(self) -> int:
+        """Scans between the pruner's looks inside a run; 0: once per run (the steps are
+        then the runs; the Wilcoxon pruner compares runs, so it always has them)."""
+        obj, pruner = self.cfg.objective, self.cfg.study.pruner.type
+        return 0 if obj.multi_objective or pruner in ('none', 'wilcoxon') else obj.report_every
+
+    def _looks(self, trial: optuna.Trial, seq: 'Sequence', replayed: list[int],
+               tick: Callable[[int], None]) -> Callable[[int], None]:
+        """The replay's progress: the bar, and every ``objective.report_every`` scans the
+        run's error so far reported at step = the scans this trial has replayed (the same
+        runs in the same order: the same steps in every trial)."""
+        every, offset = self.in_run(), replayed[0]
+
+        def progress(done: int) -> None:
+            tick(done)
+            replayed[0] = offset + done
+            if not every or done % every or done >= len(seq.stamps_ns):
+                return
+            value = self.evaluator.partial(seq)
+            if value is not None:
+                trial.report(value, offset + done)
+                if trial.should_prune():
+                    raise optuna.TrialPruned(f'pruned at scan {done} of {seq.name}')
+        return progress
+
+    def __call__(self, trial: optuna.Trial) -> float | tuple[float, float]:
+        trial.set_user_attr(WORKER, worker_id())
+        values = suggest(trial, self.cfg.parameters)
+        obj = self.cfg.objective
+        replayed = [0]  # scans replayed in this trial, kept as the attribute SCANS
+        try:
+            scores = []
+            for index in self.order(trial):
+                seq = self.data.train[index]
+                with scan_bar(len(seq.stamps_ns), f'{trial_name(trial)} {seq.name}',
+                              self.eta) as tick:
+                    score = self.evaluator.score(seq, values,
+                                                 self._looks(trial, seq, replayed, tick))
+                scores.append(score)
+                self.control.run_finished(trial.number, seq, score)
+                trial.set_user_attr(seq_attr(seq.name), score.value)
+                LOG.info('  trial %d  %-28s %s = %.4f  (%.1f s, %.1f ms/scan)', trial.number,
+                         seq.name, obj.metric, score.value, score.wall_s,
+                         1e3 * score.mean_scan_s)
+                if not obj.multi_objective:  # step: the run, or the scans replayed so far
+                    trial.report(score.value, replayed[0] if self.in_run() else index)
+                    if trial.should_prune():
+                        raise optuna.TrialPruned(f'pruned after {seq.name}')
+            scan_s = sum(s.mean_scan_s for s in scores) / len(scores)
+            trial.set_user_attr(MEAN_SCAN_MS, 1e3 * scan_s)
+            if obj.min_scans_per_s:
+                trial.set_user_attr(SCAN_RATE_VIOLATION, scan_s - 1.0 / obj.min_scans_per_s)
+            value = aggregate([s.value for s in scores], obj.aggregate, obj.k)
+            if not np.isfinite(value):
+                raise MetricError(f'the objective ({obj.aggregate} of the runs) is {value}')
+            return (value, 1e3 * scan_s) if obj.multi_objective else value
+        except LidartuneError as err:
+            trial.set_user_attr(FAIL_REASON, str(err))
+            LOG.warning('  trial %d FAIL: %s', trial.number, err)
+            raise
+        except optuna.TrialPruned:
+            raise
+        except Exception as err:  # noqa: BLE001 - a bug of ours: FAIL with the reason, counted
+            reason = f'internal error: {type(err).__name__}: {err}'
+            trial.set_user_attr(FAIL_REASON, reason)
+            LOG.exception('  trial %d FAIL: %s', trial.number, reason)
+            raise LidartuneError(reason) from err
+        except KeyboardInterrupt:
+            trial.set_user_attr(FAIL_REASON, INTERRUPTED)
+            raise
+        finally:
+            trial.set_user_attr(SCANS, replayed[0])
+
+
+def aggregate(values: list[float], how: str, k: float = 1.0) -> float:
+    """``mean`` (the paper), ``max``, ``mean+k*std`` or ``gmean`` over sequences and copies.
+
+    ``gmean`` (geometric mean) weighs every sequence by its relative change, so one sequence
+    with a large error (a failing highway run) does not outweigh the others.
+    """
+    kind, factor = aggregate_rule(how, k)
+    if kind == 'max':
+        return float(np.max(values))
+    if kind == 'gmean':
+        return float(np.exp(np.mean(np.log(np.maximum(values, 1e-12)))))
+    return float(np.mean(values) + factor * np.std(values))
+
+
+def trial_name(trial: optuna.Trial | optuna.trial.FrozenTrial) -> str:
+    return f'trial {trial.number}' + (' (baseline)' if trial.user_attrs.get(BASELINE) else '')
