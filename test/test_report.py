@@ -80,7 +80,7 @@ def test_bool_and_categorical_parameters_are_drawn_per_choice(study_out, name, t
     """A column per choice, not a 0.0-1.0 axis."""
     import matplotlib.pyplot as plt
 
-    from lidartune_ros.report.html import draw_parameter
+    from lidartune_ros.report.figures import draw_parameter
     fig = draw_parameter(study_out[1], name, 'kitti [%]')
     ax = fig.axes[0]
     assert [t.get_text() for t in ax.get_xticklabels()] == ticks
