@@ -13,7 +13,7 @@ from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.metrics import evaluate
 from lidartune_ros.simulate import SCANNERS, SCENE_SPEED, scan, sensor_poses, simulate
 from lidartune_ros.simulate.motion import car_path, kitti_path
-from lidartune_ros.simulate.world import make_world
+from lidartune_ros.simulate.scenes import make_world
 
 from conftest import ROOT
 

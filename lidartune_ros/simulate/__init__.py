@@ -19,8 +19,9 @@ from lidartune_ros.simulate.motion import (
 )
 from lidartune_ros.simulate.raycast import cast
 from lidartune_ros.simulate.scanner import SCANNERS, Scanner, beam_directions, measured_ranges
+from lidartune_ros.simulate.scenes import SCENES, make_world
 from lidartune_ros.simulate.vehicle import on_the_vehicle, sensor_poses
-from lidartune_ros.simulate.world import SCENES, World, make_world
+from lidartune_ros.simulate.world import World
 
 __all__ = ['FROM_REST_S', 'SCANNERS', 'SCENES', 'Scanner', 'scan', 'sensor_poses', 'simulate']
 
