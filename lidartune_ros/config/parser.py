@@ -134,20 +134,9 @@ def check_space(parameters: dict[str, ParamSpec]) -> None:
         if spec.type not in PARAM_TYPES:
             raise ConfigError(f'{key}.type: must be one of {", ".join(PARAM_TYPES)}, '
                               f'got {spec.type!r}')
-        if spec.type in ('float', 'int'):
-            if spec.low is None or spec.high is None:
-                raise ConfigError(f'{key}: {spec.type} parameters need low and high')
-            if spec.low > spec.high:
-                raise ConfigError(f'{key}: low {spec.low} > high {spec.high}')
-            if spec.log and spec.low <= 0:
-                raise ConfigError(f'{key}: log scale needs low > 0, got {spec.low}')
-            if spec.step is not None and not spec.step > 0:
-                raise ConfigError(f'{key}.step: must be > 0, got {spec.step:g}')
-            if spec.step is not None and spec.log:
-                raise ConfigError(f'{key}: log and step cannot be combined (Optuna samples '
-                                  f'a log scale continuously); drop one')
-        if spec.type == 'categorical' and not spec.choices:
-            raise ConfigError(f'{key}.choices: categorical parameters need choices')
+        problem = spec.kind.problem(key, spec)
+        if problem:
+            raise ConfigError(problem)
 
 
 def _checked_objective(obj: ObjectiveConfig) -> ObjectiveConfig:

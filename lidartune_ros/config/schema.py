@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lidartune_ros.config.param_kinds import KINDS, Kind
 from lidartune_ros.errors import ConfigError
 
 
@@ -144,6 +145,11 @@ class ParamSpec:
     step: float | None = None
     choices: list[Any] = field(default_factory=list)
 
+    @property
+    def kind(self) -> Kind:
+        """What the type means: how a value is drawn, checked and written."""
+        return KINDS[self.type]
+
 
 @dataclass(frozen=True)
 class TfConfig:
@@ -259,7 +265,7 @@ CHOICES = {'study.sampler.type': ('tpe', 'random', 'gp', 'auto'),
                                  'hyperband', 'patience'),
            'replay.mode': ('lockstep', 'rate'), 'objective.align': ALIGNMENTS,
            'objective.delta_unit': DELTA_UNITS}
-PARAM_TYPES = ('float', 'int', 'bool', 'categorical')
+PARAM_TYPES = tuple(KINDS)
 AGGREGATE = re.compile(r'mean|max|gmean|mean\+(?P<factor>k|\d+(\.\d*)?)\*std')
 
 

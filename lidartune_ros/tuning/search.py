@@ -48,7 +48,7 @@ def auto_sampler(space: Mapping[str, ParamSpec]) -> str:
     """``auto``: GP for a small, mostly continuous space (at most ``GP_MAX_PARAMS``
     parameters, at most one bool or categorical), where a Gaussian process models the error
     surface well in few trials; TPE for the rest, and whenever PyTorch is missing."""
-    categorical = sum(spec.type in ('bool', 'categorical') for spec in space.values())
+    categorical = sum(not spec.kind.numeric for spec in space.values())
     if 0 < len(space) <= GP_MAX_PARAMS and categorical <= 1:
         if has_gp():
             return 'gp'

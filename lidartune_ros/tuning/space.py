@@ -15,23 +15,7 @@ from lidartune_ros.share import shipped_space
 
 def suggest(trial: optuna.Trial, space: Mapping[str, ParamSpec]) -> dict[str, Any]:
     """Draw one value per parameter of ``space``."""
-    values: dict[str, Any] = {}
-    for name, spec in space.items():
-        if spec.type == 'float':
-            values[name] = trial.suggest_float(name, spec.low, spec.high, log=spec.log,
-                                               step=spec.step)
-        elif spec.type == 'int':
-            values[name] = trial.suggest_int(name, int(spec.low), int(spec.high), log=spec.log,
-                                             step=int(spec.step or 1))
-        elif spec.type == 'bool':
-            values[name] = trial.suggest_categorical(name, [False, True])
-        else:
-            values[name] = trial.suggest_categorical(name, spec.choices)
-    return values
-
-
-_COMPATIBLE = {'float': ('double',), 'int': ('integer',), 'bool': ('bool',),
-               'categorical': ('bool', 'integer', 'double', 'string')}
+    return {name: spec.kind.suggest(trial, name, spec) for name, spec in space.items()}
 
 
 def check_against_node(space: Mapping[str, ParamSpec], fixed: Mapping[str, Any],
@@ -49,12 +33,12 @@ def check_against_node(space: Mapping[str, ParamSpec], fixed: Mapping[str, Any],
         if name not in space:
             continue
         spec = space[name]
-        if info.type not in _COMPATIBLE[spec.type]:
+        if info.type not in spec.kind.node_types:
             problems.append(f'{key}: type {spec.type} but {node_name} declares {info.type}')
-        elif spec.type == 'categorical' and info.value not in spec.choices:
+        elif not spec.kind.numeric and not spec.kind.contains(spec, info.value):
             problems.append(f'{key}: the node\'s current value {info.value!r} (the baseline, '
                             f'trial 0) is not among the choices {spec.choices}; add it')
-        elif info.low is not None and spec.type in ('float', 'int') and (
+        elif info.low is not None and spec.kind.numeric and (
                 spec.low < info.low or spec.high > info.high):
             problems.append(f'{key}: [{spec.low}, {spec.high}] is outside the node range '
                             f'[{info.low}, {info.high}]')
@@ -156,12 +140,4 @@ def space_table(space: Mapping[str, ParamSpec], how: Mapping[str, str]) -> str:
 
 def space_yaml(space: Mapping[str, ParamSpec]) -> dict:
     """The ``parameters:`` block of a config, for ``OUT/space.yaml``."""
-    out = {}
-    for name, spec in space.items():
-        entry: dict[str, Any] = {'type': spec.type}
-        if spec.type in ('float', 'int'):
-            entry.update(low=spec.low, high=spec.high)
-            if spec.log:
-                entry['log'] = True
-        out[name] = entry
-    return {'parameters': out}
+    return {'parameters': {name: spec.kind.declaration(spec) for name, spec in space.items()}}

@@ -2,7 +2,6 @@
 older node version), tried right after the baseline."""
 
 import logging
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -18,14 +17,7 @@ LOG = logging.getLogger('lidartune')
 
 def fits(spec: ParamSpec, value: Any) -> bool:
     """Whether ``value`` lies in the space of ``spec`` (its type, range or choices)."""
-    if spec.type == 'bool':
-        return isinstance(value, bool)
-    if spec.type == 'categorical':
-        return value in spec.choices
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-            not math.isfinite(value):
-        return False
-    return spec.low <= value <= spec.high and (spec.type == 'float' or float(value).is_integer())
+    return spec.kind.contains(spec, value)
 
 
 def best_params(study: optuna.Study, k: int) -> list[dict[str, Any]]:
