@@ -57,3 +57,25 @@ def test_only_the_ros_folder_imports_ros():
     users = {m for m, names in _imports().items()
              if any(n.split('.')[0] in ROS for n in names)}
     assert users and all(m.startswith('lidartune_ros.ros.') for m in users), sorted(users)
+
+
+MAX_MODULE_LINES, MAX_FUNCTION_LINES, MAX_README_LINES = 300, 60, 150
+
+
+def test_modules_and_functions_stay_small():
+    long_modules, long_functions = [], []
+    for path in PACKAGE.rglob('*.py'):
+        text = path.read_text()
+        if text.count('\n') > MAX_MODULE_LINES:
+            long_modules.append(f'{_module(path)}: {text.count(chr(10))} lines')
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > MAX_FUNCTION_LINES:
+                    long_functions.append(f'{_module(path)}.{node.name}: {lines} lines')
+    assert not long_modules and not long_functions, long_modules + long_functions
+
+
+def test_the_readme_is_a_front_page():
+    lines = (ROOT / 'README.md').read_text().count('\n')
+    assert lines <= MAX_README_LINES, f'README.md: {lines} lines; move detail to docs/'
