@@ -1,5 +1,10 @@
 """Trajectories (int nanosecond stamps + 4x4 poses), path length and rotation angle,
-association, and TUM/KITTI files."""
+association, and TUM/KITTI files.
+
+The files are read and written here, not by evo's ``file_interface``: it names neither the file
+nor the line of a bad row, fails with UnicodeDecodeError on a binary file, writes stamps as
+float64 (nanoseconds lost: they would no longer match the bag's) and not atomically.
+"""
 
 from dataclasses import dataclass
 from pathlib import Path

@@ -91,6 +91,9 @@ def _plain(value: Any) -> Any:
 
 
 def write_trials_csv(path: Path, study: optuna.Study) -> None:
+    """One row per trial: number, state, value, each parameter by its ROS name, duration_s,
+    fail_reason (``trials_dataframe()`` would name them ``params_x``, ``user_attrs_...``, and
+    import pandas at each tuner start)."""
     trials = study.get_trials(deepcopy=False)
     names = sorted({n for t in trials for n in t.params})
     with atomic_open(path, 'w', newline='') as out:
