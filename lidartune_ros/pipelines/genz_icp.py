@@ -3,6 +3,7 @@
 from genz_icp.config import GenZConfig
 from genz_icp.genz_icp import GenZICP
 
+from lidartune_ros.pipelines.kiss_icp import ADAPTIVE_THRESHOLD
 from lidartune_ros.pipelines.spec import Pipeline, Tunable, sectioned_config
 
 TUNABLES: dict[str, Tunable] = {
@@ -17,10 +18,7 @@ TUNABLES: dict[str, Tunable] = {
     'mapping.planarity_threshold': Tunable(0.2, 0.001, 1.0,
                                            'a neighbourhood flatter than this is a plane'),
     'mapping.max_points_per_voxel': Tunable(1, 1, 200, 'points kept per map voxel'),
-    'adaptive_threshold.initial_threshold': Tunable(2.0, 0.01, 20.0,
-                                                    'initial correspondence threshold [m]'),
-    'adaptive_threshold.min_motion_th': Tunable(
-        0.1, 0.0, 5.0, 'motion below this does not adapt the threshold [m]'),
+    **ADAPTIVE_THRESHOLD,
     'registration.max_num_iterations': Tunable(100, 1, 10000, 'ICP iterations at most'),
     'registration.convergence_criterion': Tunable(0.0001, 1e-9, 1.0,
                                                   'ICP stops when the update is below this'),
