@@ -40,10 +40,9 @@ from lidartune_ros.pipelines.kiss_icp import PIPELINE
 from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.share import shipped_space
 from lidartune_ros.simulate import simulate
-from lidartune_ros.tuning.control import NoControl
 from lidartune_ros.tuning.dataset import Data
 from lidartune_ros.tuning.evaluator import Evaluator
-from lidartune_ros.tuning.study import Tuner
+from lidartune_ros.tuning.study import NoControl, Tuner
 
 SMALL = {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 3.0, 'log': True},
          'adaptive_threshold.initial_threshold': {'type': 'float', 'low': 0.3, 'high': 8.0,

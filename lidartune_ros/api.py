@@ -21,12 +21,11 @@ from lidartune_ros.pipelines import pipeline_for
 from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.ports import PlayerPort, TargetPort
 from lidartune_ros.storage_url import mask_url, sqlite_url, storage_file
-from lidartune_ros.tuning.control import Control
 from lidartune_ros.tuning.dataset import load_data
 from lidartune_ros.tuning.evaluator import Evaluator
 from lidartune_ros.tuning.result import StudyResult
 from lidartune_ros.tuning.storage import check_storage
-from lidartune_ros.tuning.study import Tuner
+from lidartune_ros.tuning.study import Control, Tuner
 
 LOG = logging.getLogger('lidartune')
 RESUME = ('check', 'new', 'force')

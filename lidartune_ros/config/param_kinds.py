@@ -1,13 +1,13 @@
-"""The kinds of a tuned parameter (``float``, ``int``, ``bool``, ``categorical``): how a
-declaration of each is checked, a value drawn, a value tested and the declaration written."""
+"""A tuned parameter's declaration (``ParamSpec``: an entry of ``parameters:``) and its
+kinds (``float``, ``int``, ``bool``, ``categorical``): how a declaration of each is checked, a
+value drawn, a value tested and the declaration written."""
 
 import math
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
 if TYPE_CHECKING:  # annotations only
     import optuna
-
-    from lidartune_ros.config.schema import ParamSpec
 
 
 class Kind:
@@ -108,3 +108,18 @@ class Categorical(Kind):
 
 
 KINDS: dict[str, Kind] = {kind.name: kind() for kind in (Float, Int, Bool, Categorical)}
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    type: str                       # float | int | bool | categorical
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    step: float | None = None
+    choices: list[Any] = field(default_factory=list)
+
+    @property
+    def kind(self) -> 'Kind':
+        """What the type means: how a value is drawn, checked and written."""
+        return KINDS[self.type]

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lidartune_ros.config.param_kinds import KINDS, Kind
+from lidartune_ros.config.param_kinds import KINDS, ParamSpec
 from lidartune_ros.errors import ConfigError
 
 
@@ -134,21 +134,6 @@ class TargetConfig:
     odom_topic: str = '/kiss/odometry'
     startup_timeout_s: float = 30.0
     network: str = 'auto'           # auto | loopback | inherit (see network.py)
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    type: str                       # float | int | bool | categorical
-    low: float | None = None
-    high: float | None = None
-    log: bool = False
-    step: float | None = None
-    choices: list[Any] = field(default_factory=list)
-
-    @property
-    def kind(self) -> Kind:
-        """What the type means: how a value is drawn, checked and written."""
-        return KINDS[self.type]
 
 
 @dataclass(frozen=True)

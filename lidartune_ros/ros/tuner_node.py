@@ -126,7 +126,7 @@ class TunerNode(Node):
             return self.steering
         return self.study.user_attrs.get(CONTROL, RUN)
 
-    # -- tuning.control.Control ------------------------------------------------------------------
+    # -- study.Control ------------------------------------------------------------------
     def started(self, tuner: 'Tuner') -> None:
         """Steer ``tuner``'s study; the pool workers start on it."""
         LOG.info('this tuner (%s) on ROS_DOMAIN_ID %d', self.get_fully_qualified_name(),

@@ -26,9 +26,8 @@ from lidartune_ros.tuning.workers import worker_id
 if TYPE_CHECKING:  # annotations only
     from lidartune_ros.config.schema import TunerConfig
     from lidartune_ros.data.sequence import Sequence
-    from lidartune_ros.tuning.control import Control
     from lidartune_ros.tuning.dataset import Data
-    from lidartune_ros.tuning.evaluator import Evaluator
+    from lidartune_ros.tuning.evaluator import Evaluator, SequenceScore
 
 LOG = logging.getLogger('lidartune')
 
@@ -38,8 +37,9 @@ class Objective:
     runs (and the mean ms per scan, multi-objective); reports to the pruner as it goes."""
 
     def __init__(self, cfg: 'TunerConfig', evaluator: 'Evaluator', data: 'Data',
-                 control: 'Control') -> None:
-        self.cfg, self.evaluator, self.data, self.control = cfg, evaluator, data, control
+                 on_run: 'Callable[[int, Sequence, SequenceScore], None]') -> None:
+        self.cfg, self.evaluator, self.data = cfg, evaluator, data
+        self.on_run = on_run  # trial number, the run, its score: each run as it ends
         self.eta = ''  # the study's ETA, shown beside each run's progress bar
 
     def order(self, trial: optuna.Trial) -> list[int]:
@@ -88,7 +88,7 @@ class Objective:
                     score = self.evaluator.score(seq, values,
                                                  self._looks(trial, seq, replayed, tick))
                 scores.append(score)
-                self.control.run_finished(trial.number, seq, score)
+                self.on_run(trial.number, seq, score)
                 trial.set_user_attr(seq_attr(seq.name), score.value)
                 LOG.info('  trial %d  %-28s %s = %.4f  (%.1f s, %.1f ms/scan)', trial.number,
                          seq.name, obj.metric, score.value, score.wall_s,

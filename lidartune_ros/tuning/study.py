@@ -6,7 +6,7 @@ import logging
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import optuna
 import yaml
@@ -21,7 +21,6 @@ from lidartune_ros.report.write import chosen_trial, write_outputs
 from lidartune_ros.storage_url import mask_url
 from lidartune_ros.study_attrs import BASELINE, FAIL_REASON, WARM_START
 from lidartune_ros.tuning import final
-from lidartune_ros.tuning.control import Control, NoControl
 from lidartune_ros.tuning.definition import study_definition
 from lidartune_ros.tuning.evaluator import Evaluator
 from lidartune_ros.tuning.objective import Objective, trial_name
@@ -40,9 +39,49 @@ from lidartune_ros.tuning.warm_start import warm_start
 from lidartune_ros.tuning.workers import TrialGate, counted_trials, heartbeat, run_shared
 
 if TYPE_CHECKING:  # annotations only
+    from lidartune_ros.data.sequence import Sequence
     from lidartune_ros.tuning.dataset import Data
+    from lidartune_ros.tuning.evaluator import SequenceScore
 
 LOG = logging.getLogger('lidartune')
+
+
+class Control(Protocol):
+    """Hooks the loop calls; ``hold`` pauses it or stops it."""
+
+    def started(self, tuner: 'Tuner') -> None:
+        """The study is open, no trial run yet."""
+
+    def stopped(self, finished: bool) -> None:
+        """The loop is over: ``finished``, or interrupted."""
+
+    def run_finished(self, trial: int, seq: 'Sequence', score: 'SequenceScore') -> None:
+        """Trial ``trial`` has run ``seq`` (an augmented copy or a recording)."""
+
+    def trial_finished(self, study: optuna.Study, trial: optuna.trial.FrozenTrial,
+                       best: optuna.trial.FrozenTrial | None) -> None: ...
+
+    def hold(self) -> bool:
+        """Block while paused; return True when the study should stop."""
+
+
+class NoControl:
+    """Nobody watching: the study runs to its end."""
+
+    def started(self, tuner) -> None:
+        pass
+
+    def stopped(self, finished: bool) -> None:
+        pass
+
+    def run_finished(self, trial, seq, score) -> None:
+        pass
+
+    def trial_finished(self, study, trial, best) -> None:
+        pass
+
+    def hold(self) -> bool:
+        return False
 
 
 class Tuner:
@@ -61,7 +100,7 @@ class Tuner:
             cfg = self.cfg = replace(cfg, parameters=self._infer_space())
         check_against_node(cfg.parameters, cfg.fixed, self.node_info, evaluator.target.name)
         self.baseline = baseline(cfg.parameters, self.node_info)
-        self.objective = Objective(cfg, evaluator, data, self.control)
+        self.objective = Objective(cfg, evaluator, data, self.control.run_finished)
         self.warm = [p for p in warm_start(cfg.study.warm_start, cfg.study.warm_start_k,
                                            cfg.parameters, cfg.resolve) if p != self.baseline]
         obj = cfg.objective
