@@ -40,6 +40,7 @@ class Objective:
                  on_run: 'Callable[[int, Sequence, SequenceScore], None]') -> None:
         self.cfg, self.evaluator, self.data = cfg, evaluator, data
         self.on_run = on_run  # trial number, the run, its score: each run as it ends
+        self.rule = aggregate_rule(cfg.objective.aggregate, cfg.objective.k)  # parsed once
         self.eta = ''  # the study's ETA, shown beside each run's progress bar
 
     def order(self, trial: optuna.Trial) -> list[int]:
@@ -101,7 +102,7 @@ class Objective:
             trial.set_user_attr(MEAN_SCAN_MS, 1e3 * scan_s)
             if obj.min_scans_per_s:
                 trial.set_user_attr(SCAN_RATE_VIOLATION, scan_s - 1.0 / obj.min_scans_per_s)
-            value = aggregate([s.value for s in scores], obj.aggregate, obj.k)
+            value = combine([s.value for s in scores], self.rule)
             if not np.isfinite(value):
                 raise MetricError(f'the objective ({obj.aggregate} of the runs) is {value}')
             return (value, 1e3 * scan_s) if obj.multi_objective else value
@@ -129,7 +130,12 @@ def aggregate(values: list[float], how: str, k: float = 1.0) -> float:
     ``gmean`` (geometric mean) weighs every sequence by its relative change, so one sequence
     with a large error (a failing highway run) does not outweigh the others.
     """
-    kind, factor = aggregate_rule(how, k)
+    return combine(values, aggregate_rule(how, k))
+
+
+def combine(values: list[float], rule: tuple[str, float]) -> float:
+    """``values`` combined by a parsed ``objective.aggregate`` (:func:`aggregate_rule`)."""
+    kind, factor = rule
     if kind == 'max':
         return float(np.max(values))
     if kind == 'gmean':
