@@ -176,7 +176,7 @@ def _study(node: 'TunerNode') -> int:
 
 
 def _tune(args: argparse.Namespace) -> int:
-    from lidartune_ros.ros.tuner_node import serve
+    from lidartune_ros.config.parser import load_config
     for flag, value in (('--n-trials', args.n_trials), ('--workers', args.workers)):
         if value is not None and value < 1:
             raise LidartuneError(f'{flag}: must be >= 1, got {value}')
@@ -187,6 +187,8 @@ def _tune(args: argparse.Namespace) -> int:
         args.config = _auto_config(args)
     elif not args.config:
         raise LidartuneError('tune needs a config FILE (or --auto --node NAME --bag BAG)')
+    load_config(args.config)  # a bad file: its one line before ROS is up (2 s sooner)
+    from lidartune_ros.ros.tuner_node import serve
     settings = {'config': str(args.config), 'n_trials': args.n_trials or 0,
                 'storage': args.storage or '', 'study': args.study or '', 'out': args.out,
                 'workers': args.workers or 0, 'new_study': args.new_study,
