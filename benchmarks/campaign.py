@@ -211,7 +211,8 @@ def arm_config(name: str, proto: dict, arm: str, bags: dict[str, Path]) -> dict:
     return {'study': {'name': f'{name}_{arm}', 'n_trials': int(spec['trials']),
                       'sampler': sampler,
                       'pruner': spec.get('pruner', proto.get('pruner', {'type': 'none'})),
-                      'max_consecutive_fails': 0},
+                      'max_consecutive_fails': 0,
+                      'reuse_interrupted_runs': True},  # a trial may outlast a sitting
             'target': {'node': '/kiss_icp_node', 'mode': 'live', 'command': NODE},
             'parameters': proto['space'], 'fixed': proto.get('fixed', {}),
             'data': {'train': [str(bags[s]) for s in proto['train']],

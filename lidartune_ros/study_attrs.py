@@ -20,6 +20,7 @@ SCANS = 'scans'              # scans replayed
 MEAN_SCAN_MS = 'mean_scan_ms'
 SCAN_RATE_VIOLATION = 'scan_rate_violation'  # > 0: slower than objective.min_scans_per_s
 SEQ_PREFIX = 'seq.'          # seq.NAME: the score on that run
+REUSED = 'reused_runs'       # runs taken from an interrupted trial of the same values
 
 
 def seq_attr(name: str) -> str:

@@ -52,7 +52,8 @@ def _tuner(tmp_path, n_runs: int = 6, scans: int = 2, **study_or_objective,
     study = {'name': 'fake', 'n_trials': 12, 'sampler': {'type': 'random', 'seed': 3}}
     objective = {'metric': 'rpe'}
     for key, value in study_or_objective.items():
-        (study if key in ('pruner', 'n_trials', 'sampler', 'warm_start', 'warm_start_k')
+        (study if key in ('pruner', 'n_trials', 'sampler', 'warm_start', 'warm_start_k',
+                          'reuse_interrupted_runs')
          else objective)[key] = value
     cfg = parse_config({'study': study, 'objective': objective, 'data': {'train': ['x']},
                         'parameters': {'x': {'type': 'float', 'low': 0.0, 'high': 4.0}}})
@@ -400,3 +401,33 @@ def test_a_signal_while_a_result_is_told_keeps_the_result_and_stops(tmp_path):
     trials = tuner.study.trials
     assert [t.state for t in trials] == [optuna.trial.TrialState.COMPLETE]
     assert 'fail_reason' not in trials[0].user_attrs
+
+
+@pytest.mark.parametrize('reuse', [True, False])
+def test_a_trial_drawn_again_after_a_signal_takes_the_runs_it_had_finished(tmp_path, reuse):
+    """``study.reuse_interrupted_runs``: trial 1, cut short in its fourth run, is drawn
+    again on resume and replays only the runs it had not finished; its value is the one an
+    uninterrupted study gives. Without it, every run is replayed again."""
+    (tmp_path / 'whole').mkdir()
+    whole, _ = _tuner(tmp_path / 'whole', n_trials=3)
+    whole.run(3)
+    tuner, evaluator = _tuner(tmp_path, n_trials=3, reuse_interrupted_runs=reuse)
+    score = evaluator.score
+
+    def cut_in_trial_1(seq, values, progress=lambda done: None):
+        if len(evaluator.calls) == 6 + 3:  # the baseline's 6 runs, then 3 of trial 1's
+            raise KeyboardInterrupt
+        return score(seq, values, progress)
+    evaluator.score = cut_in_trial_1
+    with pytest.raises(KeyboardInterrupt):
+        tuner.run(3)
+    again, evaluator = _tuner(tmp_path, n_trials=3, reuse_interrupted_runs=reuse)
+    again.run(3)
+    done = [t for t in again.study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    assert [(t.params, t.value) for t in done] == [(t.params, t.value) for t in whole.study.trials]
+    redrawn = done[1]
+    assert redrawn.params == whole.study.trials[1].params
+    replayed = [name for x, name in evaluator.calls if x == redrawn.params['x']]
+    assert replayed == (['run3', 'run4', 'run5'] if reuse else
+                        [f'run{i}' for i in range(6)])
+    assert redrawn.user_attrs.get('reused_runs') == (3 if reuse else None)

@@ -40,6 +40,8 @@ class StudyConfig:
     max_consecutive_fails: int = 5  # stop after this many FAILs in a row alike, 0 = never
     warm_start: list[Any] = field(default_factory=list)  # earlier studies: OUT_DIR or
     warm_start_k: int = 3           # {storage: URL, study: NAME}; their best k trials first
+    reuse_interrupted_runs: bool = False  # a trial drawn again after a signal cut it short
+    #                                 takes the runs it had finished (their scores, not replayed)
 
 # The choices of the schema (metrics/, tuning/search.py and ros/network.py implement them).
 KITTI_LENGTHS = (100, 200, 300, 400, 500, 600, 700, 800)  # the devkit's segment lengths [m]

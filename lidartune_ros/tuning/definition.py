@@ -38,6 +38,7 @@ UNRECORDED = {
     'study.workers': 'how many trials run at once', 'study.timeout_min': 'when to stop',
     'study.max_consecutive_fails': 'when to stop', 'study.warm_start': 'which trials run first',
     'study.warm_start_k': 'which trials run first',
+    'study.reuse_interrupted_runs': 'which runs are replayed again, not what they score',
     'study.sampler.seed': 'which values are drawn next (each worker draws with a seed of its own)',
     'target.startup_timeout_s': 'how long a node may take to come up',
     'target.network': 'which network the node is on',

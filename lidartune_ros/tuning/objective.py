@@ -14,8 +14,10 @@ from lidartune_ros.study_attrs import (
     BASELINE,
     FAIL_REASON,
     MEAN_SCAN_MS,
+    REUSED,
     SCAN_RATE_VIOLATION,
     SCANS,
+    SEQ_PREFIX,
     WORKER,
     seq_attr,
 )
@@ -75,34 +77,73 @@ class Objective:
                     raise optuna.TrialPruned(f'pruned at scan {done} of {seq.name}')
         return progress
 
+    def _report(self, trial: optuna.Trial, value: float, replayed: int, index: int,
+                name: str) -> None:
+        """A run's score to the pruner; step: the run, or the scans replayed so far."""
+        if self.cfg.objective.multi_objective:
+            return
+        trial.report(value, replayed if self.in_run() else index)
+        if trial.should_prune():
+            raise optuna.TrialPruned(f'pruned after {name}')
+
+    def finished_runs(self, trial: optuna.Trial, values: dict) -> dict[str, float]:
+        """With ``study.reuse_interrupted_runs``: the scores of the runs that trials of the
+        same values, cut short by a signal, had finished (none for a multi-objective or
+        rate-constrained study, which needs each run's time too)."""
+        obj = self.cfg.objective
+        if not self.cfg.study.reuse_interrupted_runs or obj.multi_objective or \
+                obj.min_scans_per_s:
+            return {}
+        finished: dict[str, float] = {}
+        for earlier in trial.study.get_trials(deepcopy=False,
+                                              states=(optuna.trial.TrialState.FAIL,)):
+            if earlier.user_attrs.get(FAIL_REASON) == INTERRUPTED and earlier.params == values:
+                finished.update({key[len(SEQ_PREFIX):]: value
+                                 for key, value in earlier.user_attrs.items()
+                                 if key.startswith(SEQ_PREFIX)})
+        names = {seq.name for seq in self.data.train}
+        finished = {name: value for name, value in finished.items() if name in names}
+        if finished:
+            trial.set_user_attr(REUSED, len(finished))
+            LOG.info('  trial %d takes the %d runs an interrupted trial of the same values '
+                     'finished', trial.number, len(finished))
+        return finished
+
     def __call__(self, trial: optuna.Trial) -> float | tuple[float, float]:
         trial.set_user_attr(WORKER, worker_id())
         values = suggest(trial, self.cfg.parameters)
         obj = self.cfg.objective
         replayed = [0]  # scans replayed in this trial, kept as the attribute SCANS
+        finished = self.finished_runs(trial, values)
         try:
-            scores = []
+            scores, values_of = [], {}
             for index in self.order(trial):
                 seq = self.data.train[index]
+                if seq.name in finished:
+                    values_of[seq.name] = finished[seq.name]
+                    trial.set_user_attr(seq_attr(seq.name), finished[seq.name])
+                    replayed[0] += len(seq.stamps_ns)
+                    self._report(trial, finished[seq.name], replayed[0], index, seq.name)
+                    continue
                 with scan_bar(len(seq.stamps_ns), f'{trial_name(trial)} {seq.name}',
                               self.eta) as tick:
                     score = self.evaluator.score(seq, values,
                                                  self._looks(trial, seq, replayed, tick))
                 scores.append(score)
+                values_of[seq.name] = score.value
                 self.on_run(trial.number, seq, score)
                 trial.set_user_attr(seq_attr(seq.name), score.value)
                 LOG.info('  trial %d  %-28s %s = %.4f  (%.1f s, %.1f ms/scan)', trial.number,
                          seq.name, obj.metric, score.value, score.wall_s,
                          1e3 * score.mean_scan_s)
-                if not obj.multi_objective:  # step: the run, or the scans replayed so far
-                    trial.report(score.value, replayed[0] if self.in_run() else index)
-                    if trial.should_prune():
-                        raise optuna.TrialPruned(f'pruned after {seq.name}')
-            scan_s = sum(s.mean_scan_s for s in scores) / len(scores)
-            trial.set_user_attr(MEAN_SCAN_MS, 1e3 * scan_s)
-            if obj.min_scans_per_s:
-                trial.set_user_attr(SCAN_RATE_VIOLATION, scan_s - 1.0 / obj.min_scans_per_s)
-            value = combine([s.value for s in scores], self.rule)
+                self._report(trial, score.value, replayed[0], index, seq.name)
+            if scores:
+                scan_s = sum(s.mean_scan_s for s in scores) / len(scores)
+                trial.set_user_attr(MEAN_SCAN_MS, 1e3 * scan_s)
+                if obj.min_scans_per_s:
+                    trial.set_user_attr(SCAN_RATE_VIOLATION,
+                                        scan_s - 1.0 / obj.min_scans_per_s)
+            value = combine(list(values_of.values()), self.rule)
             if not np.isfinite(value):
                 raise MetricError(f'the objective ({obj.aggregate} of the runs) is {value}')
             return (value, 1e3 * scan_s) if obj.multi_objective else value
