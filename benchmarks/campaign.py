@@ -298,11 +298,13 @@ AUTOGROUP = Path('/proc/sys/kernel/sched_autogroup_enabled')
 def warn_if_nice_is_ignored() -> None:
     """With the kernel's autogroups on, every session gets an equal share of the CPU whatever
     its processes' nice: a campaign behind ``nice -n 19`` (its tuner and nodes each in a
-    session of their own) takes half of a 2-core machine from the work beside it."""
+    session of their own) takes half of a 2-core machine from the work beside it. With them
+    off it stays behind, and a starved node may miss the replay's timeouts (a FAIL)."""
     if AUTOGROUP.is_file() and AUTOGROUP.read_text().strip() == '1':
-        print('warning: kernel.sched_autogroup_enabled is 1, so nice -n 19 does not keep this '
-              'campaign behind the work of other sessions; as root: '
-              'sysctl kernel.sched_autogroup_enabled=0', file=sys.stderr)
+        print('warning: kernel.sched_autogroup_enabled is 1: nice -n 19 does not keep this '
+              'campaign behind other sessions\' work (it takes an equal share); with 0 it '
+              'does, but work that takes every core may then starve a trial into a timeout',
+              file=sys.stderr)
 
 
 def advance(name: str, budget_min: float, workers: int = 1) -> None:
