@@ -308,10 +308,10 @@ def warn_if_nice_is_ignored() -> None:
 
 
 def advance(name: str, budget_min: float, workers: int = 1) -> None:
-    warn_if_nice_is_ignored()
     proto = protocol(name)
     deadline = time.monotonic() + 60.0 * budget_min
     bags = make_bags(name, proto)
+    warn_if_nice_is_ignored()  # once the bags are taken: a refusal stays one line
     for arm in proto['arms']:
         if (results_dir(name, arm) / 'summary.json').exists():
             continue
