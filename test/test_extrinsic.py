@@ -50,8 +50,7 @@ def test_simulate_mounts_the_imu_and_writes_the_mount_on_tf_static(tmp_path):
 
 @pytest.mark.parametrize('pipeline, mount, every', [
     ('rko_lio', MOUNT, 8),
-    pytest.param('genz_lio', [0.1, -0.05, 0.08, 0.0, 0.0, 90.0], 1,  # tilted: see the docs
-                 marks=pytest.mark.slow),
+    pytest.param('genz_lio', MOUNT, 1, marks=pytest.mark.slow),
 ])
 def test_lio_with_the_mount_tracks_as_with_the_imu_at_the_lidar(pipeline, mount, every):
     level = _error(_walk(every=every), pipeline=pipeline)
