@@ -212,12 +212,3 @@ def test_nothing_stands_on_the_road_after_a_corner(scene):
             local = np.abs(np.column_stack([d @ (c, s), d @ (-s, c)])) - (world.a[k], world.b[k])
             gap = np.hypot(*np.maximum(local, 0.0).T)
         assert gap.min() >= 1.4, (k, world.kind[k], world.cx[k], world.cy[k])
-
-
-def test_the_vehicles_rotations_are_scipys_zyx_euler_angles():
-    from scipy.spatial.transform import Rotation
-
-    from lidartune_ros.simulate.vehicle import yaw_pitch_roll
-    yaw, pitch, roll = np.random.default_rng(0).uniform(-np.pi, np.pi, (3, 50))
-    expected = Rotation.from_euler('ZYX', np.column_stack([yaw, pitch, roll])).as_matrix()
-    np.testing.assert_allclose(yaw_pitch_roll(yaw, pitch, roll), expected, atol=1e-12)

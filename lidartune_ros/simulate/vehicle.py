@@ -5,6 +5,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from lidartune_ros.data.conversions import yaw_pitch_roll
 from lidartune_ros.simulate.motion import PlanarPath
 from lidartune_ros.simulate.world import Terrain, World
 
@@ -28,17 +29,6 @@ def sensor_poses(path: PlanarPath, world: World, t: np.ndarray) -> np.ndarray:
     z = sprung(world.terrain).height(x, y) + SENSOR_HEIGHT + path.lift_at(t)
     poses[:, :3, 3] = np.column_stack([x, y, z])
     return poses
-
-
-def yaw_pitch_roll(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
-    """Rotation matrices Rz(yaw) Ry(pitch) Rx(roll), (N, 3, 3): what scipy's
-    ``Rotation.from_euler('ZYX', ...)`` gives (within 1e-15), written out since a sweep needs
-    one per firing column and scipy's takes 10x as long (2.7 against 0.25 ms for a VLP-16
-    sweep's 1,800 columns, a tenth of the sweep)."""
-    cy, sy, cp, sp, cr, sr = (f(a) for a in (yaw, pitch, roll) for f in (np.cos, np.sin))
-    return np.stack([np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
-                     np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
-                     np.stack([-sp, cp * sr, cp * cr], -1)], -2)
 
 
 def sprung(terrain: Terrain) -> Terrain:
