@@ -214,13 +214,20 @@ def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, long_bag):
 def test_tuner_killed_and_started_again_retries_the_stale_trial(tmp_path, small_bag):
     out, config = tmp_path / 'out', _config(tmp_path, small_bag, 4)
     tuner = _start_tuner(config, out)
+    nodes = []
     try:
         _wait_mid_trial(out, 1)
         nodes = descendants(tuner.pid)
+        for pid in nodes:  # the running trial held mid-way (a kill between two trials
+            os.kill(pid, signal.SIGSTOP)  # leaves none RUNNING), the next one if it ended
+        assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
         tuner.kill()  # SIGKILL: no handler runs, the trial stays RUNNING
         tuner.wait(30)
     finally:
         tuner.kill()
+        for pid in nodes:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGCONT)
     assert wait_for(lambda: not alive(nodes), 10), 'the node outlived its killed tuner'
     before = _study(out)
     done = {t.number: (t.params, t.value) for t in before.trials
