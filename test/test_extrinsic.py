@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from lidartune_ros.config import TargetConfig
+from lidartune_ros.config import ObjectiveConfig, TargetConfig, TunerConfig
 from lidartune_ros.data.bag import read_sequence
 from lidartune_ros.data.conversions import mount_pose, position_quaternion
 from lidartune_ros.data.extrinsic import imu_to_lidar
@@ -16,10 +16,15 @@ from lidartune_ros.ros.environment import ros_environment
 from lidartune_ros.ros.replay import LockstepPlayer
 from lidartune_ros.ros.target import Target
 from lidartune_ros.simulate import simulate
+from lidartune_ros.tuning.evaluator import Evaluator
 
 from conftest import cli, sparse
 
 MOUNT = [0.1, -0.05, 0.08, 30.0, -20.0, 90.0]  # x y z [m], roll pitch yaw [deg]
+
+
+RKO_NODE = ['lidartune', 'rko-lio-node', '--ros-args', '-r', 'pointcloud_topic:=/points',
+            '-r', 'imu_topic:=/imu', '-p', 'max_num_threads:=1']
 
 
 def _walk(mount=None, every: int = 8):
@@ -68,9 +73,7 @@ def test_the_node_takes_the_mount_from_its_parameter(ros_node, tmp_path):
     (x, y, z), (qx, qy, qz, qw) = position_quaternion(mount_pose(MOUNT))
     target = Target(ros_node, TargetConfig(
         node='/rko_lio_node', odom_topic='/rko_lio/odometry',
-        command=['lidartune', 'rko-lio-node', '--ros-args', '-r', 'pointcloud_topic:=/points',
-                 '-r', 'imu_topic:=/imu', '-p', 'max_num_threads:=1',
-                 '-p', f'imu_to_lidar:=[{x},{y},{z},{qx},{qy},{qz},{qw}]']),
+        command=[*RKO_NODE, '-p', f'imu_to_lidar:=[{x},{y},{z},{qx},{qy},{qz},{qw}]']),
         ros_environment(), tmp_path)
     target.start()
     try:
@@ -81,3 +84,29 @@ def test_the_node_takes_the_mount_from_its_parameter(ros_node, tmp_path):
     own = replay_in_process(pipeline_for('rko_lio'), rig,
                             {'max_num_threads': 1}).trajectory.poses
     assert np.abs(got[:, :3, 3] - own[:, :3, 3]).max() < 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('mode', ['live', 'respawn'])
+def test_a_tuner_run_hands_the_node_its_sequences_mount(ros_node, tmp_path, mode):
+    """The bundled LIO node, given no ``imu_to_lidar``, runs each sequence with the mount on
+    its /tf_static: the in-process trajectory on the rig; then, on a sequence without one,
+    identity (not the last run's mount, in live mode)."""
+    rig = _walk(MOUNT)
+    cfg = TunerConfig(target=TargetConfig(node='/rko_lio_node', odom_topic='/rko_lio/odometry',
+                                          command=RKO_NODE, mode=mode),
+                      objective=ObjectiveConfig(metric='rpe'))
+    target = Target(ros_node, cfg.target, ros_environment(), tmp_path)
+    player = LockstepPlayer(ros_node, '/points', '/rko_lio/odometry', scan_timeout_s=10.0)
+    evaluator = Evaluator(cfg, target, player)
+    evaluator.begin()
+    try:
+        evaluator.describe()
+        values = {'max_num_threads': 1}
+        got = {name: evaluator.score(seq, values).trajectory.poses
+               for name, seq in (('rig', rig), ('none', replace(rig, carried=())))}
+    finally:
+        target.stop()
+    for name, seq in (('rig', rig), ('none', replace(rig, carried=()))):
+        own = replay_in_process(pipeline_for('rko_lio'), seq, values).trajectory.poses
+        assert np.abs(got[name][:, :3, 3] - own[:, :3, 3]).max() < 1e-6, name

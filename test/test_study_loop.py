@@ -31,6 +31,9 @@ class FakeEvaluator:
             name='/fake', describe=lambda: {'x': ParamInfo('x', 'double', 1.0, low=0, high=4)})
         self.calls: list[tuple[float, str]] = []
 
+    def describe(self) -> dict:
+        return self.target.describe()
+
     def score(self, seq, values, progress=lambda done: None) -> SequenceScore:
         self.calls.append((values['x'], seq.name))
         self.x = values['x']

@@ -6,6 +6,8 @@ The quaternion and Euler formulas are written out rather than taken from scipy's
 ``scipy.spatial`` costs 0.45 s of CPU, half a node's start-up, and a study starts nodes by
 the hundred."""
 
+from collections.abc import Sequence
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -13,6 +15,8 @@ import numpy as np
 from lidartune_ros.errors import SequenceError
 
 NS = 1_000_000_000
+MOUNT_PARAMETER = 'imu_to_lidar'  # the IMU's pose in the LiDAR frame, as the LIO nodes take it
+IDENTITY_MOUNT = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
 
 
 def stamp_ns(stamp: Any) -> int:
@@ -100,3 +104,18 @@ def yaw_pitch_roll(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.n
     return np.stack([np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
                      np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
                      np.stack([-sp, cp * sr, cp * cr], -1)], -2)
+
+
+def mount_value(pose: np.ndarray) -> list[float]:
+    """``pose`` as an ``imu_to_lidar`` value: x y z [m] qx qy qz qw."""
+    position, quaternion = position_quaternion(pose)
+    return [*position, *quaternion]
+
+
+def parse_mount(value: Sequence[float]) -> np.ndarray | None:
+    """The 4x4 pose of an ``imu_to_lidar`` value; None for a bad one."""
+    value = list(value)
+    if len(value) != 7 or abs(float(np.linalg.norm(value[3:])) - 1.0) > 1e-3:
+        return None
+    x, y, z, qx, qy, qz, qw = value
+    return pose_matrix(SimpleNamespace(x=x, y=y, z=z), SimpleNamespace(x=qx, y=qy, z=qz, w=qw))

@@ -8,11 +8,13 @@ from typing import Any
 import numpy as np
 
 from lidartune_ros.config.schema import TunerConfig
+from lidartune_ros.data.conversions import IDENTITY_MOUNT, MOUNT_PARAMETER, mount_value
+from lidartune_ros.data.extrinsic import imu_to_lidar
 from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.errors import LidartuneError, MetricError, NodeError, ReplayError
 from lidartune_ros.metrics import MetricResult, Reference, metric_for
-from lidartune_ros.ports import PlayerPort, Progress, ReplayResult, TargetPort
+from lidartune_ros.ports import ParamInfo, PlayerPort, Progress, ReplayResult, TargetPort
 from lidartune_ros.tuning.modes import replay_mode, target_mode
 
 
@@ -47,14 +49,34 @@ class Evaluator:
         self.cfg, self.target, self.player = cfg, target, player
         self.mode, self.replay_mode = target_mode(cfg.target), replay_mode(cfg.replay)
         self.metric = metric_for(cfg.objective)
+        self.node_info: dict[str, ParamInfo] = {}
 
     def begin(self) -> None:
         """Bring the node up (started if it is ours), before it is described."""
         self.mode.begin(self.target)
 
-    def prepare(self, values: Mapping[str, Any]) -> None:
-        """Give the node ``values`` (plus ``fixed``) and a clean state."""
-        self.mode.prepare(self.target, {**self.cfg.fixed, **values})
+    def describe(self) -> dict[str, ParamInfo]:
+        """The node's parameters as it declares them at the start (kept for :meth:`mount`)."""
+        self.node_info = self.target.describe()
+        return self.node_info
+
+    def mount(self, seq: Sequence) -> dict[str, Any]:
+        """For a node that declares ``imu_to_lidar`` (the bundled LIO nodes, which cannot read
+        /tf_static themselves) and where ``fixed`` does not set it: the IMU's mount from the
+        sequence's /tf_static, or identity for a sequence without one. A node started with
+        a mount of its own (its params file, ``-p``) keeps it."""
+        info = self.node_info.get(MOUNT_PARAMETER)
+        if info is None or MOUNT_PARAMETER in self.cfg.fixed or \
+                list(info.value) != IDENTITY_MOUNT:
+            return {}
+        pose = imu_to_lidar(seq)
+        return {MOUNT_PARAMETER: IDENTITY_MOUNT if pose is None else mount_value(pose)}
+
+    def prepare(self, values: Mapping[str, Any], seq: Sequence | None = None) -> None:
+        """Give the node ``values`` (plus ``fixed``, and ``seq``'s :meth:`mount`) and a
+        clean state."""
+        mount = {} if seq is None else self.mount(seq)
+        self.mode.prepare(self.target, {**mount, **self.cfg.fixed, **values})
 
     def replay(self, seq: Sequence, progress: Progress = lambda done: None) -> ReplayResult:
         return self.replay_mode(self.player, seq, self.target.alive, progress)
@@ -74,7 +96,7 @@ class Evaluator:
         far), score it."""
         start = time.monotonic()
         try:
-            self.prepare(values)
+            self.prepare(values, seq)
             played = self.replay(seq, progress)
         except (NodeError, ReplayError) as err:
             note = self.target.death_note()

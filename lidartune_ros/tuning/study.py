@@ -95,7 +95,7 @@ class Tuner:
         self.writes_outputs = writes_outputs  # False in a pool worker: the main one writes
         self.control = control or NoControl()
         self.storage, self.study_name = storage, study_name
-        self.node_info = evaluator.target.describe()
+        self.node_info = evaluator.describe()
         if cfg.auto_space.enabled:
             cfg = self.cfg = replace(cfg, parameters=self._infer_space())
         check_against_node(cfg.parameters, cfg.fixed, self.node_info, evaluator.target.name)

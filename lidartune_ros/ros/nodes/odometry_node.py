@@ -13,8 +13,7 @@ pipeline, then the scan.
 """
 
 import sys
-from collections.abc import Callable, Sequence
-from types import SimpleNamespace
+from collections.abc import Callable
 
 import numpy as np
 import rclpy
@@ -33,7 +32,7 @@ from sensor_msgs.msg import Imu, PointCloud2
 from std_srvs.srv import Trigger
 
 from lidartune_ros.data import point_time, pointcloud
-from lidartune_ros.data.conversions import pose_matrix, stamp_ns
+from lidartune_ros.data.conversions import IDENTITY_MOUNT, MOUNT_PARAMETER, parse_mount, stamp_ns
 from lidartune_ros.errors import SequenceError
 from lidartune_ros.pipelines.spec import Inertial, LidarOdometry, Pipeline, Tunable
 from lidartune_ros.ros.messages import imu_from_msg, to_odometry_msg
@@ -42,19 +41,6 @@ from lidartune_ros.ros.nodes.imu_gate import ImuGate
 FRAMES = {'base_frame': '', 'lidar_odom_frame': 'odom_lidar'}
 IMU_QUEUE = 5000  # IMU messages the node holds: seconds at 1 kHz
 SHUTDOWN_POLL_S = 0.5  # the longest a stopped node keeps spinning
-
-
-IDENTITY_MOUNT = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
-
-
-def _mount(value: Sequence[float]) -> np.ndarray | None:
-    """The 4x4 pose of ``imu_to_lidar`` (x y z qx qy qz qw); None for a bad one."""
-    value = list(value)
-    if len(value) != 7 or abs(float(np.linalg.norm(value[3:])) - 1.0) > 1e-3:
-        return None
-    x, y, z, qx, qy, qz, qw = value
-    return pose_matrix(SimpleNamespace(x=x, y=y, z=z),
-                       SimpleNamespace(x=qx, y=qy, z=qz, w=qw))
 
 
 def descriptor(name: str, spec: Tunable) -> ParameterDescriptor:
@@ -90,7 +76,7 @@ class OdometryNode(Node):
         for param in ('position_covariance', 'orientation_covariance'):  # reported, not tuned
             self.declare_parameter(param, 0.1, ParameterDescriptor(read_only=True))
         if pipeline.inertial:  # the IMU's pose in the LiDAR frame, applied at each reset
-            self.declare_parameter('imu_to_lidar', IDENTITY_MOUNT, ParameterDescriptor(
+            self.declare_parameter(MOUNT_PARAMETER, IDENTITY_MOUNT, ParameterDescriptor(
                 description='the IMU\'s pose in the LiDAR frame: x y z [m] qx qy qz qw'))
         self.declare_parameter('qos_depth', 10, ParameterDescriptor(read_only=True))
         self.declare_parameter('qos_reliable', True, ParameterDescriptor(read_only=True))
@@ -117,8 +103,8 @@ class OdometryNode(Node):
     def _build(self) -> LidarOdometry | Inertial:
         odometry = self.pipeline.build(self._values())
         if self.pipeline.inertial:
-            value = self.get_parameter('imu_to_lidar').value
-            mount = _mount(value)
+            value = self.get_parameter(MOUNT_PARAMETER).value
+            mount = parse_mount(value)
             if mount is None:  # a start-up override is not validated
                 self.get_logger().error(f'imu_to_lidar: x y z qx qy qz qw with a unit '
                                         f'quaternion, got {list(value)}: taking identity')
@@ -131,7 +117,7 @@ class OdometryNode(Node):
         for param in params:
             if param.name in self.pipeline.tunables:
                 values[param.name] = param.value
-            elif param.name == 'imu_to_lidar' and _mount(param.value) is None:
+            elif param.name == MOUNT_PARAMETER and parse_mount(param.value) is None:
                 return SetParametersResult(successful=False, reason=(
                     f'imu_to_lidar: x y z qx qy qz qw with a unit quaternion, got '
                     f'{list(param.value)}'))
