@@ -53,17 +53,19 @@ def test_simulate_mounts_the_imu_and_writes_the_mount_on_tf_static(tmp_path):
     assert not (tmp_path / 'x').exists()
 
 
-@pytest.mark.parametrize('pipeline, mount, every', [
-    ('rko_lio', MOUNT, 8),
-    pytest.param('genz_lio', MOUNT, 1, marks=pytest.mark.slow),
+@pytest.mark.parametrize('pipeline, every, worse', [
+    ('rko_lio', 8, 2.0),
+    pytest.param('genz_lio', 1, 2.0, marks=pytest.mark.slow),
+    # LIO-SAM leans on its IMU less: 1.12x without the mount (measured)
+    pytest.param('evalio:liosam', 4, 1.05, marks=pytest.mark.slow),
 ])
-def test_lio_with_the_mount_tracks_as_with_the_imu_at_the_lidar(pipeline, mount, every):
+def test_lio_with_the_mount_tracks_as_with_the_imu_at_the_lidar(pipeline, every, worse):
     level = _error(_walk(every=every), pipeline=pipeline)
-    rig = _walk(mount, every)
+    rig = _walk(MOUNT, every)
     mounted = _error(rig, pipeline=pipeline)
     unmounted = _error(replace(rig, carried=()), pipeline=pipeline)  # taken as identity
     assert mounted <= 1.1 * level, (level, mounted)
-    assert unmounted >= 2.0 * level, (level, unmounted)
+    assert unmounted >= worse * level, (level, unmounted)
 
 
 @pytest.mark.slow

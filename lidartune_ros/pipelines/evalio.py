@@ -120,8 +120,8 @@ class EvalioPipeline:
         scan = self.measurement(points, times_ns, stamp_ns)
         self.pipe.add_lidar(scan)
         estimates = self.pipe.saved_estimates()
-        if estimates:
-            self.last_pose = np.asarray(estimates[-1][1].to_mat())
+        if estimates:  # the IMU's pose, as evalio's pipelines estimate it: the LiDAR's
+            self.last_pose = np.asarray(estimates[-1][1].to_mat()) @ self.lidar_in_imu
 
     def measurement(self, points: np.ndarray, times_ns: np.ndarray,
                     stamp_ns: int) -> 'LidarMeasurement':
