@@ -14,6 +14,8 @@ from conftest import cli, sparse
 
 TARGETS = Path(__file__).parents[1] / 'config' / 'targets'
 STAND_INS = {  # config: the bundled node under the upstream node's names
+    'genz_icp.yaml': ['lidartune', 'genz-icp-node', '--ros-args', '-r', '__node:=odometry_node',
+                      '-r', 'pointcloud_topic:=/points', '-p', 'upstream_names:=true'],
     'kiss_icp.yaml': ['lidartune', 'kiss-icp-node', '--ros-args', '-r',
                       'pointcloud_topic:=/points', '-p', 'registration.max_num_threads:=1'],
     'rko_lio.yaml': ['lidartune', 'rko-lio-node', '--ros-args', '-r',

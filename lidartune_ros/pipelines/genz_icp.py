@@ -32,3 +32,6 @@ def genz_config(values: dict) -> GenZConfig:
 
 PIPELINE = Pipeline('genz', 'genz_icp_node', 'genz/odometry', TUNABLES,
                     lambda values: GenZICP(genz_config(values)))
+# GenZ-ICP's own ROS node (cocel-postech/genz-icp, ros/ros2/OdometryServer.cpp) declares the
+# config's keys without their sections: voxel_size, initial_threshold, ...
+UPSTREAM_NAMES = {name: name.split('.', 1)[1] for name in TUNABLES}

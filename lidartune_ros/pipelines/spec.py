@@ -3,7 +3,7 @@ to build it from their values. The bundled ROS nodes (``ros/nodes``) and the in-
 target (``target.mode: inprocess``) run the same :class:`Pipeline`."""
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -82,6 +82,20 @@ class Pipeline:
         if low is not None and values[low] >= values[high]:
             return f'{low} must be below {high}'
         return self.check(values)
+
+    def renamed(self, names: Mapping[str, str]) -> 'Pipeline':
+        """This pipeline with its tunables under other names (``names``: ours -> theirs,
+        the others kept), as another node declares them."""
+        theirs = {name: names.get(name, name) for name in self.tunables}
+        ours = {v: k for k, v in theirs.items()}
+
+        def back(values: Mapping[str, Any]) -> dict[str, Any]:
+            return {ours.get(name, name): value for name, value in values.items()}
+        return replace(self, tunables={theirs[n]: t for n, t in self.tunables.items()},
+                       build=lambda values: self.build(back(values)),
+                       ranges=None if self.ranges is None else
+                       (theirs[self.ranges[0]], theirs[self.ranges[1]]),
+                       check=lambda values: self.check(back(values)))
 
 
 def sectioned_config(config: Any, values: dict) -> Any:
