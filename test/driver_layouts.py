@@ -23,10 +23,10 @@ from pathlib import Path
 import numpy as np
 from rosbags.rosbag2 import Writer
 
-from lidartune_ros.data.bag import CLOUD_TYPE, ODOMETRY_TYPE, TYPESTORE
 from lidartune_ros.data.bag_writer import ROSBAGS_MSGS, imu_message, odometry_message
 from lidartune_ros.data.imu import IMU_TYPE
 from lidartune_ros.data.sequence import Sequence
+from lidartune_ros.data.typestore import CLOUD_TYPE, ODOMETRY_TYPE, TYPESTORE
 
 
 @dataclass(frozen=True)

@@ -8,10 +8,11 @@ import pytest
 from rosbags.rosbag2 import Writer
 from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__String as String
 
-from lidartune_ros.data.bag import CLOUD_TYPE, TYPESTORE, read_sequence, read_trajectory
+from lidartune_ros.data.bag import read_sequence, read_trajectory
 from lidartune_ros.data.bag_writer import ROSBAGS_MSGS, cloud_message, write_sequence
 from lidartune_ros.data.ground_truth import GroundTruthSource
 from lidartune_ros.data.trajectory import Trajectory, write_tum
+from lidartune_ros.data.typestore import CLOUD_TYPE, TYPESTORE
 from lidartune_ros.errors import SequenceError
 
 GT = GroundTruthSource(topic='/ground_truth')

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 from lidartune_ros.config import TargetConfig
-from lidartune_ros.data.bag import ODOMETRY_TYPE, TYPESTORE, read_sequence
+from lidartune_ros.data.bag import read_sequence
 from lidartune_ros.data.bag_writer import ROSBAGS_MSGS, odometry_message, write_sequence
 from lidartune_ros.data.carried import RawTopic, due_counts
 from lidartune_ros.data.ground_truth import GroundTruthSource
+from lidartune_ros.data.typestore import ODOMETRY_TYPE, TYPESTORE
 from lidartune_ros.errors import SequenceError
 from lidartune_ros.ros.environment import ros_environment
 from lidartune_ros.ros.replay import LockstepPlayer

@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import StoragePlugin
-from rosbags.typesys import Stores, get_typestore
 
 from lidartune_ros.config.schema import BAG_STORAGES
 from lidartune_ros.data import livox, pointcloud
@@ -22,20 +21,17 @@ from lidartune_ros.data.integrity import check_sqlite, sqlite_path_ok
 from lidartune_ros.data.sequence import Sequence, gt_at_scans
 from lidartune_ros.data.tf_tree import TfTree, add_transforms
 from lidartune_ros.data.trajectory import Trajectory, not_increasing_at
+from lidartune_ros.data.typestore import (
+    CLOUD_TYPE,
+    POSE_TYPES,
+    TF_TOPICS,
+    TF_TYPE,
+    TYPESTORE,
+)
 from lidartune_ros.errors import SequenceError
 
-TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-livox.register(TYPESTORE)
-CLOUD_TYPE = 'sensor_msgs/msg/PointCloud2'
-ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
-POSE_TYPES = (ODOMETRY_TYPE, 'geometry_msgs/msg/PoseStamped',
-              'geometry_msgs/msg/PoseWithCovarianceStamped')
 STORAGES = {name: StoragePlugin[name.upper()] for name in BAG_STORAGES}
-
-
-TF_TYPE = 'tf2_msgs/msg/TFMessage'
 MAX_RANGE_M = 5000.0  # farther than any LiDAR measures: a point beyond is damage
-TF_TOPICS = {'/tf': False, '/tf_static': True}  # topic: is static
 
 
 def open_bag(path: Path) -> AnyReader:

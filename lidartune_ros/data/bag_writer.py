@@ -21,20 +21,13 @@ from rosbags.rosbag2 import Writer
 
 from lidartune_ros.config.schema import BAG_VERSIONS, DEFAULT_BAG_VERSION
 from lidartune_ros.data import pointcloud
-from lidartune_ros.data.bag import (
-    CLOUD_TYPE,
-    ODOMETRY_TYPE,
-    STORAGES,
-    TF_TOPICS,
-    TF_TYPE,
-    TYPESTORE,
-    open_bag,
-)
+from lidartune_ros.data.bag import STORAGES, open_bag
 from lidartune_ros.data.carried import RawTopic
 from lidartune_ros.data.conversions import position_quaternion, sec_nanosec
 from lidartune_ros.data.imu import IMU_TYPE, Imu
 from lidartune_ros.data.integrity import seal_mcap, sqlite_path_ok
 from lidartune_ros.data.sequence import Sequence
+from lidartune_ros.data.typestore import CLOUD_TYPE, ODOMETRY_TYPE, TF_TOPICS, TF_TYPE, TYPESTORE
 from lidartune_ros.errors import SequenceError
 
 

@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from lidartune_ros.data.bag import TF_TOPICS, TF_TYPE, TYPESTORE
 from lidartune_ros.data.sequence import Sequence
 from lidartune_ros.data.tf_tree import TfTree, add_transforms
+from lidartune_ros.data.typestore import TF_TOPICS, TF_TYPE, TYPESTORE
 from lidartune_ros.errors import SequenceError
 
 
