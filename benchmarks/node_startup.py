@@ -15,14 +15,12 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from lidartune_ros.config import TargetConfig
+from lidartune_ros.pipelines import BUNDLED, pipeline_for
 from lidartune_ros.ros.environment import apply_ros_environment, ros_environment
 from lidartune_ros.ros.target import Target
 
-NODES = {'kiss-icp-node': ('/kiss_icp_node', '/kiss/odometry'),
-         'genz-icp-node': ('/genz_icp_node', '/genz/odometry'),
-         'rko-lio-node': ('/rko_lio_node', '/rko_lio/odometry'),
-         'genz-lio-node': ('/genz_lio_node', '/genz_lio/odometry'),
-         'evalio-node': ('/evalio_node', '/evalio/odometry')}
+# each bundled node by its command name (lidartune kiss-icp-node, ...), evalio's with KISS-ICP
+NODES = {p.node.replace('_', '-'): p for p in map(pipeline_for, [*BUNDLED, 'evalio:kiss'])}
 
 
 def children_cpu_s() -> float:
@@ -41,8 +39,9 @@ def main() -> None:
     executor = SingleThreadedExecutor()  # kept: the node holds it weakly
     executor.add_node(client)
     for name in args.nodes:
-        node, odom = NODES[name]
-        cfg = TargetConfig(node=node, odom_topic=odom, command=['lidartune', name])
+        pipeline = NODES[name]
+        cfg = TargetConfig(node=f'/{pipeline.node}', odom_topic=f'/{pipeline.odom_topic}',
+                           command=['lidartune', name])
         ready, cpu = [], children_cpu_s()
         for _ in range(args.starts):
             target = Target(client, cfg, ros_environment(), Path(tempfile.mkdtemp()))

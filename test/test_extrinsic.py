@@ -8,7 +8,7 @@ import pytest
 
 from lidartune_ros.config import ObjectiveConfig, TargetConfig, TunerConfig
 from lidartune_ros.data.bag import read_sequence
-from lidartune_ros.data.conversions import mount_pose, position_quaternion
+from lidartune_ros.data.conversions import mount_pose, mount_value
 from lidartune_ros.data.extrinsic import imu_to_lidar
 from lidartune_ros.pipelines import pipeline_for
 from lidartune_ros.pipelines.target import replay_in_process
@@ -72,10 +72,10 @@ def test_lio_with_the_mount_tracks_as_with_the_imu_at_the_lidar(pipeline, every,
 def test_the_node_takes_the_mount_from_its_parameter(ros_node, tmp_path):
     """rko_lio_node with ``imu_to_lidar`` gives the in-process trajectory on the rig."""
     rig = _walk(MOUNT)
-    (x, y, z), (qx, qy, qz, qw) = position_quaternion(mount_pose(MOUNT))
+    value = ','.join(map(str, mount_value(mount_pose(MOUNT))))
     target = Target(ros_node, TargetConfig(
         node='/rko_lio_node', odom_topic='/rko_lio/odometry',
-        command=[*RKO_NODE, '-p', f'imu_to_lidar:=[{x},{y},{z},{qx},{qy},{qz},{qw}]']),
+        command=[*RKO_NODE, '-p', f'imu_to_lidar:=[{value}]']),
         ros_environment(), tmp_path)
     target.start()
     try:

@@ -69,9 +69,9 @@ def position_quaternion(pose: np.ndarray) -> tuple[list[float], list[float]]:
     return [float(v) for v in pose[:3, 3]], [float(v) for v in quaternion(pose[:3, :3])]
 
 
-def quaternion(rot: np.ndarray) -> np.ndarray:
-    """(x, y, z, w) of a 3x3 rotation, w >= 0, from its largest diagonal term (Shepperd)."""
-    m = rot
+def quaternion(m: np.ndarray) -> np.ndarray:
+    """(x, y, z, w) of a 3x3 rotation ``m``, w >= 0, from its largest diagonal term
+    (Shepperd)."""
     k = int(np.argmax([m[0, 0], m[1, 1], m[2, 2], np.trace(m)]))
     if k == 3:
         quat = [m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1], 1 + np.trace(m)]
@@ -108,8 +108,8 @@ def yaw_pitch_roll(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.n
 
 def mount_value(pose: np.ndarray) -> list[float]:
     """``pose`` as an ``imu_to_lidar`` value: x y z [m] qx qy qz qw."""
-    position, quaternion = position_quaternion(pose)
-    return [*position, *quaternion]
+    position, xyzw = position_quaternion(pose)
+    return [*position, *xyzw]
 
 
 def parse_mount(value: Sequence[float]) -> np.ndarray | None:
