@@ -159,6 +159,19 @@ def test_a_node_that_does_not_connect_is_told_what_to_remap(tmp_path, small_bag)
     assert 'publishes' not in result.stderr.splitlines()[-1]  # its odometry topic is right
 
 
+@pytest.mark.parametrize('node, value, needle', [
+    ('kiss-icp-node', 'mapping.voxel_size:=abc', "expecting type 'DOUBLE'"),
+    ('kiss-icp-node', 'mapping.voxel_size:=-5.0', 'out of range'),
+    ('genz-icp-node', 'upstream_names:=3', "expecting type 'BOOL'"),
+])
+def test_a_bundled_node_given_a_bad_value_says_which_in_one_line(node, value, needle):
+    result = cli(node, '--ros-args', '-p', value, timeout=60)
+    assert result.returncode == 2, result.stderr[-2000:]
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and value.split(':=')[0] in lines[0], lines
+    assert 'Traceback' not in result.stderr
+
+
 def test_drift_on_a_sequence_that_is_not_a_loop(tmp_path, small_bag):
     out = tmp_path / 'out'
     url = _existing_study(out)

@@ -14,9 +14,11 @@ pipeline, then the scan.
 
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import rclpy
+import rclpy.exceptions
 import rclpy.executors
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (
@@ -217,7 +219,13 @@ def entry_point(pipeline: Pipeline | Callable[[Node], Pipeline], doc: str,
 def spin(make_node: Callable[[], Node], argv: list[str]) -> int:
     """Init rclpy with ``argv``, spin the node ``make_node`` builds until shutdown, clean up."""
     rclpy.init(args=argv)
-    node = make_node()
+    try:
+        node = make_node()
+    except rclpy.exceptions.ParameterException as err:  # a -p or params-file value
+        rclpy.try_shutdown()
+        print(f'{Path(argv[0]).name}: error: {err} (fix it in --ros-args -p or the params '
+              f'file)', file=sys.stderr)
+        return 2
     try:
         # not rclpy.spin: a SIGTERM's wake-up of the executor can be lost (seen: a node still
         # waiting 30 s after it), and spinning in turns sees the shut-down context instead
