@@ -239,15 +239,16 @@ def load(name: str, arm: str) -> optuna.Study | None:
 def repair(study: optuna.Study | None) -> int:
     """Fail the trials a killed run left RUNNING (no reason: not counted, so drawn again);
     a queued one (the baseline) is queued again. Returns how many."""
+    from lidartune_ros.study_attrs import BASELINE, WARM_START
     if study is None:
         return 0
     killed = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
     for trial in killed:
         study._storage.set_trial_state_values(  # noqa: SLF001 - no public way to fail it
             trial._trial_id, optuna.trial.TrialState.FAIL)  # noqa: SLF001
-        if trial.user_attrs.get('baseline') or trial.user_attrs.get('warm_start'):
+        if trial.user_attrs.get(BASELINE) or trial.user_attrs.get(WARM_START):
             study.enqueue_trial(trial.params, user_attrs={
-                k: v for k, v in trial.user_attrs.items() if k in ('baseline', 'warm_start')})
+                k: v for k, v in trial.user_attrs.items() if k in (BASELINE, WARM_START)})
     return len(killed)
 
 

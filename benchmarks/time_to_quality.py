@@ -40,6 +40,7 @@ from lidartune_ros.pipelines.kiss_icp import PIPELINE
 from lidartune_ros.pipelines.target import InProcessTarget
 from lidartune_ros.share import shipped_space
 from lidartune_ros.simulate import simulate
+from lidartune_ros.study_attrs import SCANS
 from lidartune_ros.tuning.dataset import Data
 from lidartune_ros.tuning.evaluator import Evaluator
 from lidartune_ros.tuning.study import NoControl, Tuner
@@ -82,7 +83,7 @@ class StopAt(NoControl):
     def trial_finished(self, study, trial, best) -> None:
         self.reached |= self.target is not None and trial.state.name == 'COMPLETE' and \
             trial.value <= self.target
-        self.scans += trial.user_attrs.get('scans', 0)
+        self.scans += trial.user_attrs.get(SCANS, 0)
 
     def hold(self) -> bool:
         return self.reached or self.scans >= self.budget
@@ -113,7 +114,7 @@ def until(study: optuna.Study, target: float) -> tuple[int, int] | None:
     """(scans replayed, trials run) up to the first complete trial at or below ``target``."""
     scans = 0
     for trial in sorted(study.trials, key=lambda t: t.number):
-        scans += trial.user_attrs.get('scans', 0)
+        scans += trial.user_attrs.get(SCANS, 0)
         if trial.state.name == 'COMPLETE' and trial.value <= target:
             return scans, trial.number + 1
     return None
@@ -136,7 +137,7 @@ def summarize(work: Path, setups: list[str]) -> dict[str, tuple]:
     done = [t for t in plain.trials if t.state.name == 'COMPLETE']
     target = min(t.value for t in done) * 1.02
     base_scans, base_trials = until(plain, target)
-    total = sum(t.user_attrs.get('scans', 0) for t in plain.trials)
+    total = sum(t.user_attrs.get(SCANS, 0) for t in plain.trials)
     rows = {'none': ((base_scans, base_trials), wall_until(plain, base_trials), base_scans,
                      total)}
     for i, name in enumerate(setups):
@@ -170,7 +171,7 @@ def one_seed(seed: int, args: argparse.Namespace) -> dict[str, tuple]:
         plain, plain_s = run_study(tmp / 'plain', data, seed, 'none', 0, args.trials, space)
     target = plain.best_value * 1.02
     base_scans, base_trials = until(plain, target)
-    total = sum(t.user_attrs.get('scans', 0) for t in plain.trials)
+    total = sum(t.user_attrs.get(SCANS, 0) for t in plain.trials)
     lines = [f'seed {seed} ({tmp}): unpruned best {plain.best_value:.4f} % in '
              f'{len(plain.trials)} trials ({plain_s:.0f} s, {total} scans); target '
              f'{target:.4f} %, reached by trial {base_trials} after {base_scans} scans']

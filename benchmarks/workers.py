@@ -32,6 +32,7 @@ import optuna
 import yaml
 
 from lidartune_ros.config import SamplerConfig, StudyConfig
+from lidartune_ros.study_attrs import WORKER
 from lidartune_ros.tuning.storage import make_storage, open_study
 from lidartune_ros.tuning.workers import TrialGate, heartbeat, run_shared
 
@@ -117,8 +118,8 @@ def trials_per_hour(workers: int, bag: Path, tmp: Path, n_trials: int = 16) -> t
     window = (max(t.datetime_complete for t in trials)
               - min(t.datetime_start for t in trials)).total_seconds()
     steady = 0.0
-    for worker in {t.user_attrs['worker'] for t in trials}:
-        own = [t for t in trials if t.user_attrs['worker'] == worker]
+    for worker in {t.user_attrs[WORKER] for t in trials}:
+        own = [t for t in trials if t.user_attrs[WORKER] == worker]
         span = (max(t.datetime_complete for t in own)
                 - min(t.datetime_start for t in own)).total_seconds()
         steady += len(own) / span * 3600

@@ -8,6 +8,7 @@ from lidartune_ros.config.schema import (
     AUGMENT_MODELS,
     BAG_STORAGES,
     BAG_VERSIONS,
+    CHOICES,
     DEFAULT_BAG_VERSION,
     NETWORK_MODES,
     AugmentConfig,
@@ -131,7 +132,7 @@ def _evaluate_parser(sub: argparse._SubParsersAction) -> None:
                    help='the ground truth: a bag (its --gt-topic), a TUM or a KITTI file')
     p.add_argument('--est', required=True,
                    help='the estimate: a bag (its --est-topic), a TUM or a KITTI file')
-    p.add_argument('--metric', choices=['kitti', 'rpe', 'ape', 'drift'], default='kitti',
+    p.add_argument('--metric', choices=CHOICES['objective.metric'], default='kitti',
                    help='drift: --gt is the bag of a closed loop (first and last scans)')
     p.add_argument('--cloud-topic', default='/points', help='drift: the scans in --gt')
     p.add_argument('--lengths', type=_lengths,

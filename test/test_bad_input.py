@@ -224,3 +224,23 @@ def test_the_storage_url_from_a_file(tmp_path, small_bag):
     secret.write_text('')
     _fails_cleanly(cli('tune', str(config), '--out', str(tmp_path / 'out')),
                    'study.storage_file:', 'is empty')
+
+
+def test_a_bag_that_cannot_be_written_says_so_and_leaves_nothing(tmp_path, monkeypatch, capsys):
+    import sqlite3
+
+    from rosbags.rosbag2 import Writer
+
+    from lidartune_ros import cli as lidartune_cli
+
+    def disk_full(self, *args, **kwargs):
+        raise sqlite3.OperationalError('database or disk is full')
+
+    monkeypatch.setattr(Writer, 'write', disk_full)
+    out = tmp_path / 'sim'
+    code = lidartune_cli.main(['simulate', str(out), '--frames', '2', '--sensor', 'vlp16'])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert err[-1].startswith('lidartune: error: ') and 'database or disk is full' in err[-1]
+    assert 'could not write the bag' in err[-1] and str(out) in err[-1]
+    assert list(tmp_path.iterdir()) == []  # neither the bag nor its staging folder

@@ -1,6 +1,7 @@
 """Write sequences as rosbag2 (sqlite3, mcap), through rosbags; and the messages they hold."""
 
 import shutil
+import sqlite3
 from collections.abc import Iterator
 from itertools import chain
 from pathlib import Path
@@ -139,6 +140,9 @@ def write_sequence(path: Path | str, seq: Sequence, *, cloud_topic: str = '/poin
         for mcap in tmp.glob('*.mcap'):  # its chunks checked as they are read
             seal_mcap(mcap)
         tmp.rename(path)
+    except (OSError, sqlite3.Error) as err:  # e.g. a full disk: nothing is left behind
+        raise SequenceError(f'{path}: could not write the bag: {err} (free some space or '
+                            f'choose another folder)') from err
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return path

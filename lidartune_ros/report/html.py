@@ -70,8 +70,7 @@ def _segment_errors(out: Path, rows: list, lengths: list[float],
     return figures.save(fig, folder / 'segment_errors.png')
 
 
-def _figures(out: Path, study: optuna.Study, metric: str, label: str,
-             rows: list) -> list[tuple]:
+def _figures(out: Path, study: optuna.Study, label: str, rows: list) -> list[tuple]:
     """(title, PNG name, what its axes show) of every figure the study has data for."""
     folder = out / 'report'
     folder.mkdir(exist_ok=True)
@@ -83,9 +82,9 @@ def _figures(out: Path, study: optuna.Study, metric: str, label: str,
                for n in params]
     images += [(f'Trajectories, {row[0]} ({row[1]})', figures.trajectories(out, row[0], folder))
                for row in rows]
-    if metric == 'kitti':
+    if study.user_attrs.get(LENGTHS):  # a metric over segments of these lengths (kitti)
         images.append(('KITTI error vs segment length',
-                       _segment_errors(out, rows, study.user_attrs.get(LENGTHS, []), folder)))
+                       _segment_errors(out, rows, study.user_attrs[LENGTHS], folder)))
     images.append(('Pareto front', figures.pareto(study, label, folder)))
     return [(title, *figure) for title, figure in images if figure]
 
@@ -143,7 +142,7 @@ def write_report(out: Path, study: optuna.Study) -> Path:
         states=[(k.lower(), n) for k, n in Counter(t.state.name for t in study.trials).items()],
         params=_parameter_table(study), results=results,
         failures=list((summary or {}).get('failures', {}).items()),
-        reasons=list(reasons.items()), figures=_figures(out, study, metric, label, rows))
+        reasons=list(reasons.items()), figures=_figures(out, study, label, rows))
     path = out / 'report.html'
     write_atomic(path, page)
     return path

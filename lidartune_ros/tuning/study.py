@@ -14,7 +14,7 @@ import yaml
 from lidartune_ros.atomic import write_atomic
 from lidartune_ros.config.schema import TunerConfig
 from lidartune_ros.errors import ConfigError, LidartuneError, StudyError
-from lidartune_ros.metrics import unit_of
+from lidartune_ros.metrics import metric_for, unit_of
 from lidartune_ros.ports import as_declared
 from lidartune_ros.report import outputs as report
 from lidartune_ros.report.write import chosen_trial, write_outputs
@@ -114,7 +114,7 @@ class Tuner:
                         self.study.study_name)
         self.study_name = self.study.study_name
         report.label_study(self.study, obj.metric, unit_of(obj.metric), obj.multi_objective,
-                           evaluator.target.name, obj.lengths if obj.metric == 'kitti' else (),
+                           evaluator.target.name, getattr(metric_for(obj), 'lengths', ()),
                            steps='scans replayed' if self.objective.in_run() else 'training run')
         out.mkdir(parents=True, exist_ok=True)
         report.write_study_ref(out, self.study_name, mask_url(storage))
