@@ -202,11 +202,11 @@ def _report(args: argparse.Namespace) -> int:
     import os
 
     from lidartune_ros.outdir import output_dir
-    from lidartune_ros.report.html import write_report
     from lidartune_ros.report.outputs import load_recorded_study, write_trials_csv
     from lidartune_ros.storage_url import STORAGE_ENV
     out = Path(args.out_dir)
     study = load_recorded_study(out, args.study, args.storage or os.environ.get(STORAGE_ENV))
+    from lidartune_ros.report.html import write_report  # matplotlib: once there is a study
     output_dir(out)
     write_trials_csv(out / 'trials.csv', study)
     LOG.info('wrote %s', write_report(out, study))

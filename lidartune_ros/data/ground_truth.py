@@ -5,9 +5,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from lidartune_ros.config.schema import TunerConfig
+from lidartune_ros.data.conversions import yaw_pitch_roll
 from lidartune_ros.data.trajectory import Trajectory, read_kitti, read_text, read_tum
 from lidartune_ros.errors import SequenceError
 
@@ -38,7 +38,8 @@ def ground_truth_source(cfg: TunerConfig) -> GroundTruthSource:
     matrix = None
     if mount is not None and not mount.tf_static:
         matrix = np.eye(4)
-        matrix[:3, :3] = Rotation.from_euler('xyz', mount.rpy).as_matrix()  # URDF rpy
+        roll, pitch, yaw = (np.array([a]) for a in mount.rpy)  # URDF rpy [rad]
+        matrix[:3, :3] = yaw_pitch_roll(yaw, pitch, roll)[0]
         matrix[:3, 3] = mount.xyz
     return GroundTruthSource(
         topic=None if gt.file or gt.tf else gt.topic,

@@ -4,14 +4,14 @@ association, and TUM/KITTI files.
 The files are read and written here, not by evo's ``file_interface``: it names neither the file
 nor the line of a bad row, fails with UnicodeDecodeError on a binary file, writes stamps as
 float64 (nanoseconds lost: they would no longer match the bag's) and not atomically.
+scipy and evo are imported where they are used: they take 0.75 s to import, which a command
+that stops on an error need not pay.
 """
 
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from evo.core import sync
-from scipy.spatial.transform import Rotation, Slerp
 
 from lidartune_ros.atomic import atomic_open
 from lidartune_ros.errors import MetricError
@@ -64,6 +64,7 @@ class Trajectory:
 
     def interpolate(self, stamps_ns: np.ndarray) -> 'Trajectory':
         """Poses at ``stamps_ns``: lerp + slerp inside, constant velocity outside the span."""
+        from scipy.spatial.transform import Rotation, Slerp
         stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
         if len(self) == 1:
             return Trajectory(stamps_ns, np.repeat(self.poses[:1], len(stamps_ns), axis=0))
@@ -110,6 +111,7 @@ class Association:
 
 def associate(ref: Trajectory, est: Trajectory, max_diff_ns: int = 1_000_000) -> Association:
     """Match reference and estimated poses by stamp (evo's sync) within ``max_diff_ns``."""
+    from evo.core import sync
     if len(est) == 0 or len(ref) == 0:
         return Association(np.zeros(0, int), np.zeros(0, int), len(ref), len(est))
     t0 = min(ref.stamps_ns[0], est.stamps_ns[0])
@@ -135,6 +137,7 @@ def matched_poses(gt: Trajectory, est: Trajectory, max_diff_ns: int,
 
 def read_tum(path: Path | str) -> Trajectory:
     """Read ``stamp_s x y z qx qy qz qw`` lines."""
+    from scipy.spatial.transform import Rotation
     data = _load_rows(path, 8)
     poses = np.tile(np.eye(4), (len(data), 1, 1))
     poses[:, :3, :3] = Rotation.from_quat(data[:, 4:8]).as_matrix()
@@ -145,6 +148,7 @@ def read_tum(path: Path | str) -> Trajectory:
 
 def write_tum(path: Path | str, traj: Trajectory) -> None:
     """Write a TUM file (stamps in seconds, nanosecond precision)."""
+    from scipy.spatial.transform import Rotation
     quat = Rotation.from_matrix(traj.poses[:, :3, :3]).as_quat()
     with atomic_open(path) as out:
         for stamp, pos, q in zip(traj.stamps_ns, traj.positions, quat):

@@ -11,7 +11,6 @@ from typing import ClassVar
 
 import numpy as np
 import small_gicp
-from scipy.spatial import cKDTree
 
 from lidartune_ros.data.pointcloud import xyz
 from lidartune_ros.data.trajectory import Trajectory, rotation_angle
@@ -58,6 +57,7 @@ def loop_overlap(first_scan: np.ndarray, last_scan: np.ndarray, within_m: float 
     source, target = _structure(last_scan), _structure(first_scan)
     if not len(source) or not len(target):
         return 0.0
+    from scipy.spatial import cKDTree  # 0.5 s to import: only where drift is scored
     distance, _ = cKDTree(target).query(source @ pose[:3, :3].T + pose[:3, 3])
     return float(np.mean(distance < within_m))
 

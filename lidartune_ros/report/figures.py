@@ -17,7 +17,6 @@ from optuna.visualization.matplotlib import (  # noqa: E402
     plot_param_importances,
     plot_pareto_front,
 )
-from scipy.stats import gaussian_kde  # noqa: E402
 
 from lidartune_ros.atomic import atomic_open  # noqa: E402
 from lidartune_ros.data.trajectory import read_tum  # noqa: E402
@@ -131,6 +130,7 @@ def draw_parameter(study: optuna.Study, name: str, label: str):
         x = np.array(values, dtype=float)
         ax.scatter(x, y, s=14, label='trial')
         if np.ptp(x) > 0 and len(np.unique(x)) > 2:  # what the sampler tried
+            from scipy.stats import gaussian_kde  # 2 s to import: only for this figure
             grid = np.linspace(x.min(), x.max(), 200)
             twin = ax.twinx()
             twin.fill_between(grid, gaussian_kde(x)(grid), alpha=0.25, color='C1')

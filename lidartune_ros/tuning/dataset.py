@@ -5,7 +5,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from lidartune_ros.config.schema import TunerConfig
-from lidartune_ros.data.augment import augmented_copies
 from lidartune_ros.data.bag import read_sequence
 from lidartune_ros.data.ground_truth import ground_truth_source
 from lidartune_ros.data.sequence import Sequence
@@ -41,6 +40,8 @@ def load_data(cfg: TunerConfig, cache: Path | None = None) -> Data:
     for seq in train_raw + test:
         metric.check(Reference.of(seq))
     train = list(train_raw)
-    for seq in train_raw:
-        train += augmented_copies(seq, cfg.augmentation)
+    if cfg.augmentation.copies:
+        from lidartune_ros.data.augment import augmented_copies  # scipy: 1 s to import
+        for seq in train_raw:
+            train += augmented_copies(seq, cfg.augmentation)
     return Data(train, train_raw, test)
