@@ -3,6 +3,7 @@
 import urllib.parse
 import warnings
 from pathlib import Path
+from typing import Any
 
 import optuna
 
@@ -27,12 +28,34 @@ def make_storage(url: str, create: bool = True) -> optuna.storages.BaseStorage:
         return optuna.storages.JournalStorage(JournalFileBackend(url[len('journal:///'):]))
     kwargs = {'connect_args': {'timeout': 60}} if url.startswith('sqlite') else {}
     url = driver_url(url)
+    if url.startswith('sqlite'):
+        _sqlite_wal()
     with warnings.catch_warnings():
         warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
         return optuna.storages.RDBStorage(
             url, engine_kwargs=kwargs, heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S,
             heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(
                 max_retry=3))
+
+
+def _sqlite_wal() -> None:
+    """SQLite files in write-ahead-log mode, synced at checkpoints, not at each of the ~30
+    commits of a trial (10 ms each here): a crash or a kill loses nothing, a power cut at
+    most the last commits, and the file stays consistent (sqlite.org/wal.html)."""
+    from sqlalchemy import event
+    from sqlalchemy.engine import Engine
+
+    if event.contains(Engine, 'connect', _wal_on_connect):
+        return
+    event.listen(Engine, 'connect', _wal_on_connect)
+
+
+def _wal_on_connect(connection: Any, _record: Any) -> None:
+    if type(connection).__module__.startswith('sqlite3'):
+        cursor = connection.cursor()
+        cursor.execute('PRAGMA journal_mode=WAL')
+        cursor.execute('PRAGMA synchronous=NORMAL')
+        cursor.close()
 
 
 def sqlite_url(path: Path) -> str:

@@ -47,6 +47,14 @@ def cli(*args: str, timeout: float = 300, **kwargs) -> subprocess.CompletedProce
                           env=os.environ.copy(), **kwargs)
 
 
+def first_fast(*values, keep: int = 1) -> list:
+    """Parameters for ``pytest.mark.parametrize``: the first ``keep`` in the fast tier, the
+    others marked slow (``./scripts/test --fast`` leaves them out; the full suite runs all)."""
+    return [value if i < keep else pytest.param(*(value if isinstance(value, tuple) else
+                                                  (value,)), marks=pytest.mark.slow)
+            for i, value in enumerate(values)]
+
+
 def sparse(seq: Sequence, every: int = 8) -> Sequence:
     """``seq`` with every ``every``-th point of each sweep (a VLP-16's ~27,000 become
     ~3,300): KISS-ICP tracks it as well (1.5-1.7 % against 1.6-2.2 % on ``small_seq``), 12x

@@ -13,7 +13,7 @@ import yaml
 
 from lidartune_ros.data.bag_writer import write_sequence
 
-from conftest import NODE_COMMAND, cli
+from conftest import NODE_COMMAND, cli, first_fast
 
 STUDY = 'bad_input'
 
@@ -71,11 +71,11 @@ def test_node_problems_leave_the_study_untouched(tmp_path, small_bag, case):
     _untouched(url)
 
 
-@pytest.mark.parametrize('url', ['postgresql+psycopg2://tuner:s3cret@127.0.0.1:9/nope',
-                                 'bogus://tuner:s3cret@host/db',
-                                 'postgresql://:s3cret@127.0.0.1:9/nope',
-                                 'postgresql://tuner@127.0.0.1:9/nope?password=s3cret',
-                                 'postgresql:/tuner:s3cret@127.0.0.1:9/nope'])
+@pytest.mark.parametrize('url', first_fast('postgresql+psycopg2://tuner:s3cret@127.0.0.1:9/nope',
+                                            'bogus://tuner:s3cret@host/db',
+                                            'postgresql://tuner@127.0.0.1:9/nope?password=s3cret',
+                                            'postgresql://:s3cret@127.0.0.1:9/nope',
+                                            'postgresql:/tuner:s3cret@127.0.0.1:9/nope', keep=3))
 def test_wrong_storage_url_is_named_with_the_password_masked(tmp_path, small_bag, url):
     out = tmp_path / 'out'
     result = cli('tune', str(_config(tmp_path, small_bag)), '--out', str(out),
@@ -94,7 +94,7 @@ def test_unwritable_output_directory(tmp_path, small_bag):
     assert blocker.read_text() == 'not a directory'
 
 
-@pytest.mark.parametrize('bad', ['empty', 'all_nan', 'inf'])
+@pytest.mark.parametrize('bad', first_fast('inf', 'empty', 'all_nan'))
 def test_scan_without_valid_points_names_its_index(tmp_path, small_seq, bad):
     clouds = list(small_seq.clouds)
     broken = clouds[7].copy()
@@ -172,6 +172,7 @@ def test_a_bundled_node_given_a_bad_value_says_which_in_one_line(node, value, ne
     assert 'Traceback' not in result.stderr
 
 
+@pytest.mark.slow
 def test_drift_on_a_sequence_that_is_not_a_loop(tmp_path, small_bag):
     out = tmp_path / 'out'
     url = _existing_study(out)
@@ -214,6 +215,7 @@ def test_the_storage_url_from_the_environment(tmp_path, small_bag):
     assert 's3cret' not in result.stderr + result.stdout
 
 
+@pytest.mark.slow
 def test_the_storage_url_from_a_file(tmp_path, small_bag):
     secret = tmp_path / 'storage.url'
     secret.write_text('\nbogus://tuner:s3cret@host/db\n')

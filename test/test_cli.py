@@ -46,6 +46,7 @@ def test_evaluate_from_bag_topic(small_bag):
     assert result.stdout.startswith('rpe: 0.0000 m')
 
 
+@pytest.mark.slow
 def test_evaluate_alignment_and_delta_flags(tmp_path, small_seq):
     lifted = small_seq.gt.poses.copy()
     lifted[:, 2, 3] += 1.73
@@ -73,6 +74,7 @@ def test_augment_writes_named_copies_and_carries_topics(tmp_path, small_bag):
                                                                     'small_aug1_rev']
 
 
+@pytest.mark.slow
 def test_augment_model_domain_writes_sparser_copies(tmp_path, small_bag, small_seq):
     from lidartune_ros.data.bag import read_sequence
     result = cli('augment', str(small_bag), str(tmp_path / 'aug'), '--copies', '1',

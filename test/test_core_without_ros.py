@@ -9,6 +9,7 @@ import textwrap
 
 SCRIPT = textwrap.dedent('''
     import json, sys
+    from dataclasses import replace
     from pathlib import Path
     for name in ('rclpy', 'rcl_interfaces', 'sensor_msgs', 'nav_msgs', 'std_msgs', 'std_srvs',
                  'builtin_interfaces', 'geometry_msgs'):
@@ -25,9 +26,12 @@ SCRIPT = textwrap.dedent('''
     from lidartune_ros.data.bag_writer import write_sequence
     from lidartune_ros.simulate import simulate
 
+    def sparse(seq):  # every 8th point: this is about the plumbing, not registration
+        return replace(seq, clouds=tuple(cloud[::8].copy() for cloud in seq.clouds))
+
     out = Path(sys.argv[1])
-    bags = [write_sequence(out / 'bags' / name, simulate('vlp16', 'urban', 12, seed=seed,
-                                                           name=name))
+    bags = [write_sequence(out / 'bags' / name,
+                           sparse(simulate('vlp16', 'urban', 12, seed=seed, name=name)))
             for name, seed in (('train', 5), ('test', 6))]
     cfg = parse_config({
         'study': {'name': 'core', 'n_trials': 3, 'sampler': {'type': 'random', 'seed': 0}},

@@ -12,7 +12,7 @@ from lidartune_ros.data.bag import read_sequence
 from lidartune_ros.pipelines import pipeline_for
 from lidartune_ros.pipelines.target import replay_in_process
 
-from conftest import sparse
+from conftest import first_fast, sparse
 
 
 @pytest.fixture(scope='module')
@@ -58,7 +58,7 @@ def rko_lio_errors(walk):
                            .trajectory.poses, walk.gt.poses) for deskew in (True, False)}
 
 
-@pytest.mark.parametrize('driver', LAYOUTS)
+@pytest.mark.parametrize('driver', first_fast(*LAYOUTS, keep=2))
 def test_each_layout_deskews_as_the_simulators_own(tmp_path, walk, rko_lio_errors, driver):
     """Deskew on, through both pipelines: KISS-ICP's trajectory is the one from the simulator's
     layout (its points in the same order: ring by ring where the driver organises them);

@@ -11,7 +11,7 @@ from lidartune_ros.errors import NodeError
 from lidartune_ros.pipelines import pipeline_for
 from lidartune_ros.pipelines.target import InProcessTarget
 
-from conftest import cli
+from conftest import cli, first_fast
 
 USER_MODULE = textwrap.dedent('''
     """A user's odometry: KISS-ICP behind a single knob of the user's own name."""
@@ -82,16 +82,16 @@ def test_lidartune_tune_tunes_a_users_own_python_odometry(tmp_path, small_bag, t
     assert '| small_test | test |' in (out / 'summary.md').read_text()
 
 
-@pytest.mark.parametrize('target, why', [
+@pytest.mark.parametrize('target, why', first_fast(
+    ({'mode': 'inprocess'}, 'inprocess needs the pipeline'),
+    ({'mode': 'live', 'pipeline': 'kiss'}, 'only for target.mode: inprocess'),
     ({'mode': 'inprocess', 'pipeline': 'nope'}, "'nope' is not one of kiss, genz"),
+    ({'mode': 'inprocess', 'pipeline': 'json:dumps'}, 'dumps() failed: TypeError'),
     ({'mode': 'inprocess', 'pipeline': 'evalio:nope'}, "evalio pipeline 'nope' is not one of"),
     ({'mode': 'inprocess', 'pipeline': 'no_such_module:PIPELINE'}, 'cannot import'),
     ({'mode': 'inprocess', 'pipeline': 'json:PIPELINE'}, 'module json has no PIPELINE'),
     ({'mode': 'inprocess', 'pipeline': 'os:getcwd'}, 'not a lidartune_ros.pipelines.Pipeline'),
-    ({'mode': 'inprocess', 'pipeline': 'json:dumps'}, 'dumps() failed: TypeError'),
-    ({'mode': 'inprocess'}, 'inprocess needs the pipeline'),
-    ({'mode': 'live', 'pipeline': 'kiss'}, 'only for target.mode: inprocess'),
-])
+    keep=4))
 def test_a_bad_pipeline_is_one_line_before_any_study(tmp_path, small_bag, test_bag, target,
                                                      why):
     config, out = _config(tmp_path, small_bag, test_bag, target), tmp_path / 'out'

@@ -11,7 +11,7 @@ from lidartune_ros.data import point_time
 from lidartune_ros.data.bag import read_sequence
 from lidartune_ros.data.ground_truth import GroundTruthSource
 
-from conftest import cli, sparse
+from conftest import cli, first_fast, sparse
 
 GT = GroundTruthSource(topic='/ground_truth')
 
@@ -21,7 +21,7 @@ def walk(imu_seq):
     return at_our_time(sparse(imu_seq))
 
 
-@pytest.mark.parametrize('package', ['livox_ros_driver2', 'livox_ros_driver'])
+@pytest.mark.parametrize('package', first_fast('livox_ros_driver2', 'livox_ros_driver'))
 def test_a_custom_msg_bag_reads_as_points_with_their_firing_times(tmp_path, walk, package):
     bag = write_custom_bag(tmp_path / 'livox', walk, package)
     seq = read_sequence(bag, '/livox/lidar', GT, carry='all')

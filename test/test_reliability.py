@@ -63,11 +63,10 @@ def _wait_mid_trial(out: Path, completed: int) -> None:
     assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(('sigint_ignored', 'sig'), [(False, signal.SIGINT),
-                                                     pytest.param(True, signal.SIGINT,
-                                                                  marks=pytest.mark.slow),
-                                                     pytest.param(False, signal.SIGTERM,
-                                                                  marks=pytest.mark.slow)],
+                                                     (True, signal.SIGINT),
+                                                     (False, signal.SIGTERM)],
                          ids=['foreground', 'background', 'sigterm'])
 def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag, sigint_ignored,
                                                         sig):
@@ -299,6 +298,7 @@ rclpy.spin(node)
 """
 
 
+@pytest.mark.slow
 def test_a_baseline_whose_node_dies_stops_the_study_naming_the_node_log(tmp_path, small_bag):
     script = tmp_path / 'dying_node.py'
     script.write_text(DYING_NODE)

@@ -88,6 +88,7 @@ def test_bool_and_categorical_parameters_are_drawn_per_choice(study_out, name, t
     plt.close(fig)
 
 
+@pytest.mark.slow
 def test_pruned_studies_show_the_intermediate_values(tmp_path):
     study = optuna.create_study(storage=f'sqlite:///{tmp_path / "p.db"}', study_name='p')
     for number in range(6):

@@ -2,6 +2,8 @@
 opens a storage the way ``tune`` does (``postgresql://``, ``journal:///``)."""
 
 import os
+import subprocess
+import sys
 import uuid
 from pathlib import Path
 
@@ -12,7 +14,7 @@ from lidartune_ros.ros.environment import ros_environment
 from lidartune_ros.ros.target import NodeProcess
 from lidartune_ros.storage_url import STORAGE_ENV, mask_url, scrub
 
-from conftest import cli, descendants, postgres_or_skip, wait_for
+from conftest import cli, descendants, first_fast, postgres_or_skip, wait_for
 
 
 @pytest.mark.parametrize('url, shown, secret', [
@@ -40,8 +42,8 @@ def test_report_with_a_password_of_special_characters_shows_it_masked(tmp_path):
     assert run.stderr.count('\n') == 1 and 'postgres:***@' in run.stderr
 
 
-@pytest.mark.parametrize('kind', [pytest.param('postgresql', marks=pytest.mark.slow),
-                                  'journal'])
+@pytest.mark.slow
+@pytest.mark.parametrize('kind', ['postgresql', 'journal'])
 def test_report_opens_the_storage_forms_tune_takes(tmp_path, kind, monkeypatch):
     url = postgres_or_skip() if kind == 'postgresql' else \
         f'journal:///{tmp_path / "study.journal"}'
@@ -76,7 +78,7 @@ def test_the_node_and_its_guard_get_no_storage_url(tmp_path):
     assert os.environ.get(STORAGE_ENV) is None
 
 
-@pytest.mark.parametrize('name', ['plain', 'a?b#c', '%41', '{b: 1}'])
+@pytest.mark.parametrize('name', first_fast('plain', 'a?b#c', '%41', '{b: 1}'))
 def test_report_of_no_study_leaves_no_database_behind(tmp_path, name):
     out = tmp_path / name
     run = cli('report', str(out), '--study', 's', timeout=120)
@@ -91,3 +93,19 @@ def test_sqlite_url_keeps_the_characters_of_a_folders_name(tmp_path):
     for name in ('a?b#c', '%41', 'x y', '{b: 1}'):
         path = tmp_path / name / 'study.db'
         assert make_url(sqlite_url(path)).database == str(path)
+
+
+def test_a_sqlite_study_is_written_ahead_and_read_by_another_process_while_open(tmp_path):
+    from lidartune_ros.storage_url import make_storage, sqlite_url
+    url = sqlite_url(tmp_path / 'study.db')
+    study = optuna.create_study(study_name='wal', storage=make_storage(url))
+    study.optimize(lambda trial: trial.suggest_float('x', 0, 1), n_trials=3)
+    with make_storage(url).engine.connect() as conn:
+        mode = conn.exec_driver_sql('PRAGMA journal_mode').scalar()
+        sync = conn.exec_driver_sql('PRAGMA synchronous').scalar()
+    assert (mode, sync) == ('wal', 1)  # 1: NORMAL, synced at checkpoints, not every commit
+    script = ('import optuna, sys; s = optuna.load_study(study_name="wal", storage=sys.argv[1]); '
+              'print(len(s.trials))')
+    read = subprocess.run([sys.executable, '-c', script, url], capture_output=True, text=True,
+                          timeout=60)
+    assert read.stdout.strip() == '3', read.stderr[-2000:]

@@ -22,6 +22,8 @@ from lidartune_ros.tuning.evaluator import SequenceScore
 from lidartune_ros.tuning.objective import aggregate
 from lidartune_ros.tuning.study import Tuner
 
+from conftest import first_fast
+
 
 class FakeEvaluator:
     """Scores ``(x - 2)^2 + run offset``; processing time grows with x."""
@@ -79,6 +81,7 @@ def test_baseline_first_then_exactly_n_trials(tmp_path):
     assert len(tuner.study.trials) == 12 and len(evaluator.calls) == 12 * 6
 
 
+@pytest.mark.slow
 def test_median_pruner_stops_replay_of_bad_trials(tmp_path):
     tuner, evaluator = _tuner(tmp_path, pruner='median', n_trials=20)
     tuner.run(20)
@@ -90,8 +93,8 @@ def test_median_pruner_stops_replay_of_bad_trials(tmp_path):
         assert abs(trial.params['x'] - 2.0) > 0.3
 
 
-@pytest.mark.parametrize('pruner', ['median', 'successive_halving', 'hyperband',
-                                    {'type': 'patience', 'factor': 1.5}])
+@pytest.mark.parametrize('pruner', first_fast({'type': 'patience', 'factor': 1.5}, 'median',
+                                               'successive_halving', 'hyperband'))
 def test_with_report_every_a_bad_trial_stops_inside_its_first_run(tmp_path, pruner):
     tuner, evaluator = _tuner(tmp_path, n_runs=3, scans=20, pruner=pruner, n_trials=24,
                               report_every=5)
@@ -149,6 +152,7 @@ def test_aggregates():
         parse_config({'data': {'train': ['x']}, 'objective': {'aggregate': 'median'}})
 
 
+@pytest.mark.slow
 def test_multi_objective_gives_a_pareto_front_and_cannot_be_pruned(tmp_path):
     tuner, _ = _tuner(tmp_path, multi_objective=True, n_trials=10)
     tuner.run(10)
@@ -290,7 +294,7 @@ def test_the_study_names_its_objective_and_says_where_it_is(tmp_path):
     assert ref == {'study': 'fake', 'storage': f'sqlite:///{tmp_path / "s.db"}'}
 
 
-@pytest.mark.parametrize('sampler', ['tpe', 'random'])
+@pytest.mark.parametrize('sampler', first_fast('tpe', 'random'))
 def test_one_seed_gives_the_same_parameters_twice(tmp_path, sampler):
     """A single worker: the seed alone fixes the sequence of parameter sets."""
     runs = []
@@ -358,7 +362,7 @@ def test_a_rerun_with_another_node_command_or_replay_is_refused(tmp_path):
         'fake'  # what cannot change a trial's value resumes
 
 
-@pytest.mark.parametrize('cut', [0, 1], ids=['baseline', 'warm start'])
+@pytest.mark.parametrize('cut', first_fast(0, 1), ids=['baseline', 'warm start'])
 def test_an_enqueued_trial_cut_short_by_a_signal_runs_again_on_resume(tmp_path, cut):
     """The baseline and the warm-start trials are not the sampler's to draw again."""
     (tmp_path / 'earlier').mkdir()
@@ -406,7 +410,7 @@ def test_a_signal_while_a_result_is_told_keeps_the_result_and_stops(tmp_path):
     assert 'fail_reason' not in trials[0].user_attrs
 
 
-@pytest.mark.parametrize('reuse', [True, False])
+@pytest.mark.parametrize('reuse', first_fast(True, False))
 def test_a_trial_drawn_again_after_a_signal_takes_the_runs_it_had_finished(tmp_path, reuse):
     """``study.reuse_interrupted_runs``: trial 1, cut short in its fourth run, is drawn
     again on resume and replays only the runs it had not finished; its value is the one an
