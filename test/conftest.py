@@ -13,16 +13,15 @@ import pytest
 
 from lidartune_ros.data.bag_writer import write_sequence
 from lidartune_ros.data.sequence import Sequence
-from lidartune_ros.ros.environment import (
-    MAX_DOMAIN_ID,
-    apply_ros_environment,
-    is_loopback_environment,
-)
+from lidartune_ros.ros.environment import apply_ros_environment, is_loopback_environment
+from lidartune_ros.ros.network import lease_domain
 from lidartune_ros.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
-# One ROS domain per test process (pytest-xdist workers or parallel CI runs included).
-DOMAIN_ID = 10 + os.getpid() % (MAX_DOMAIN_ID - 10)
+# One ROS domain per test process, leased as a tuner leases its node's: no two test processes,
+# parallel runs or studies on this host (a campaign's tuner too) share one.
+DOMAIN_LEASE = lease_domain(avoid=())
+DOMAIN_ID = DOMAIN_LEASE.domain_id
 apply_ros_environment(DOMAIN_ID)
 # Every process this test session starts carries it, through the tuners to their nodes.
 os.environ['LIDARTUNE_TEST_SESSION'] = str(os.getpid())

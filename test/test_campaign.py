@@ -58,7 +58,7 @@ def test_a_campaign_stopped_by_its_budget_resumes_to_the_same_trials(tmp_path):
     # over before its first trial ends (a warm-up advance makes the bags)
     assert campaign(tmp_path, 'advance', 'stepped', '--budget-min', '0.001').returncode == 0
     stops = []
-    for _ in range(6):
+    for _ in range(10):  # an advance on a busy machine may spend its budget before a trial
         step = campaign(tmp_path, 'advance', 'stepped', '--budget-min', '0.02')
         assert step.returncode == 0, step.stderr
         stops.append(json.loads(campaign(tmp_path, 'status', 'stepped', '--json').stdout)

@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +58,20 @@ def _n(out: Path, state: optuna.trial.TrialState) -> int:
     return 0 if study is None else len(study.get_trials(states=(state,)))
 
 
+@contextlib.contextmanager
+def _held(pids: list[int]) -> Iterator[None]:
+    """The processes ``pids`` stopped (SIGSTOP) inside the block, resumed after: a node held
+    keeps its trial RUNNING (a signal or a kill between two trials would find none)."""
+    for pid in pids:
+        os.kill(pid, signal.SIGSTOP)
+    try:
+        yield
+    finally:
+        for pid in pids:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGCONT)
+
+
 def _wait_mid_trial(out: Path, completed: int) -> None:
     """Until ``completed`` trials are done and the next one runs."""
     assert wait_for(lambda: _n(out, optuna.trial.TrialState.COMPLETE) >= completed, 120)
@@ -74,7 +89,10 @@ def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag, sig
     tuner = _start_tuner(_config(tmp_path, small_bag, 50), out, sigint_ignored)
     try:
         _wait_mid_trial(out, 2)
-        tuner.send_signal(sig)
+        with _held(descendants(tuner.pid)):
+            assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
+            tuner.send_signal(sig)
+            assert wait_for(lambda: _n(out, optuna.trial.TrialState.FAIL) == 1, 60)
         # it writes the outputs (the HTML report too) before it exits: > 60 s seen in CI
         # with both cores busy
         log = output_of(tuner, 180)
@@ -217,16 +235,12 @@ def test_tuner_killed_and_started_again_retries_the_stale_trial(tmp_path, small_
     try:
         _wait_mid_trial(out, 1)
         nodes = descendants(tuner.pid)
-        for pid in nodes:  # the running trial held mid-way (a kill between two trials
-            os.kill(pid, signal.SIGSTOP)  # leaves none RUNNING), the next one if it ended
-        assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
-        tuner.kill()  # SIGKILL: no handler runs, the trial stays RUNNING
-        tuner.wait(30)
+        with _held(nodes):
+            assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
+            tuner.kill()  # SIGKILL: no handler runs, the trial stays RUNNING
+            tuner.wait(30)
     finally:
         tuner.kill()
-        for pid in nodes:
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, signal.SIGCONT)
     assert wait_for(lambda: not alive(nodes), 10), 'the node outlived its killed tuner'
     before = _study(out)
     done = {t.number: (t.params, t.value) for t in before.trials

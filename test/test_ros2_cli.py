@@ -65,13 +65,13 @@ def test_ros2_run_the_tuner_with_workers_watch_and_stop_it(workspace, tmp_path, 
         'data': {'train': [str(small_bag)]}, 'objective': {'metric': 'rpe'}}))
     tuner = _user_shell(workspace, 'run', 'lidartune_ros', 'tuner', '--ros-args',
                         '-p', f'config:={config}', '-p', f'out:={out}',
-                        '-p', 'n_trials:=60', '-p', 'workers:=2')
+                        '-p', 'n_trials:=600', '-p', 'workers:=2')
     try:
         trial = _ros2(workspace, 'topic', 'echo', '--once', '--no-daemon',
                       '/lidartune_tuner/trial', 'std_msgs/msg/String', timeout=180)
         assert '"number": ' in trial and '"state": ' in trial
         # --timeout: discovery without the daemon takes longer than its 1 s on a busy host
-        assert 'Integer value is: 60' in _ros2(workspace, 'param', 'get', '--no-daemon',
+        assert 'Integer value is: 600' in _ros2(workspace, 'param', 'get', '--no-daemon',
                                                '--timeout', '10', '/lidartune_tuner', 'n_trials')
         assert 'success=True' in _ros2(workspace, 'service', 'call', '/lidartune_tuner/stop',
                                        'std_srvs/srv/Trigger')
@@ -80,7 +80,7 @@ def test_ros2_run_the_tuner_with_workers_watch_and_stop_it(workspace, tmp_path, 
         tuner.kill()
     assert tuner.returncode == 0, log[-3000:]
     study = optuna.load_study(study_name='ros2cli', storage=f'sqlite:///{out / "study.db"}')
-    assert 1 <= len(study.trials) < 60
+    assert 1 <= len(study.trials) < 600  # stopped: a study far longer than the calls
     assert (out / 'worker1.log').is_file() and (out / 'best_params.yaml').is_file()
 
 

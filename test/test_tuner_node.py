@@ -30,7 +30,7 @@ def _positions(path) -> np.ndarray:
 
 
 def test_watch_and_stop_a_running_study(tmp_path, small_bag, small_seq, ros_node):
-    cfg = {'study': {'name': 'watched', 'n_trials': 40, 'sampler': {'type': 'random'}},
+    cfg = {'study': {'name': 'watched', 'n_trials': 400, 'sampler': {'type': 'random'}},
            'target': {'node': '/kiss_icp_node', 'command': NODE_COMMAND},
            'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}},
            'fixed': {'data.max_range': 100},
@@ -53,7 +53,7 @@ def test_watch_and_stop_a_running_study(tmp_path, small_bag, small_seq, ros_node
     ros_node.create_subscription(Log, '/rosout', lambda m: rosout.append(m.msg)
                                  if m.name == 'lidartune_tuner' else None, 100)
     exe = str(FilePath(sys.executable).parent / 'lidartune')
-    proc = subprocess.Popen([exe, 'tune', str(config), '--out', str(out), '--n-trials', '40'],
+    proc = subprocess.Popen([exe, 'tune', str(config), '--out', str(out), '--n-trials', '400'],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=ros_environment())
     try:
@@ -62,7 +62,7 @@ def test_watch_and_stop_a_running_study(tmp_path, small_bag, small_seq, ros_node
         future = params.get_parameters(['n_trials', 'study', 'config'])
         assert _spin_until(ros_node, future.done, 10)
         values = [v for v in future.result().values]
-        assert values[0].integer_value == 40 and values[1].string_value == ''
+        assert values[0].integer_value == 400 and values[1].string_value == ''
         assert values[2].string_value == str(config)
         stop = ros_node.create_client(Trigger, '/lidartune_tuner/stop')
         assert stop.wait_for_service(timeout_sec=10)
@@ -74,7 +74,7 @@ def test_watch_and_stop_a_running_study(tmp_path, small_bag, small_seq, ros_node
         proc.kill()
     assert proc.returncode == 0, log[-2000:]
     study = optuna.load_study(study_name='watched', storage=f'sqlite:///{out / "study.db"}')
-    assert 2 <= len(study.trials) < 40
+    assert 2 <= len(study.trials) < 400  # stopped: a study far longer than the calls
     assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
     assert [m['number'] for m in trials] == [t.number for t in study.trials]
     assert best and 'kiss_icp_node' in best[-1]
