@@ -39,8 +39,9 @@ class Bundled:
     #                              sweep kills them), else every 8th (conftest.sparse)
 
 
+# paced at real time: evalio's pipelines fell behind 2x with both cores busy
 def _evalio(pipeline: str, knob: str, values: tuple, *options: str,
-            rate: float = 2.0, inertial: bool = False, dense: bool = False) -> Bundled:
+            rate: float = 1.0, inertial: bool = False, dense: bool = False) -> Bundled:
     return Bundled(['lidartune', 'evalio-node'], '/evalio/odometry', knob,
                    ('-p', f'pipeline:={pipeline}', '-r', 'imu_topic:=/imu', *options), '',
                    inertial, values, '/evalio_node', rate, resets=pipeline != 'genz',
