@@ -26,10 +26,11 @@ def make_storage(url: str, create: bool = True) -> optuna.storages.BaseStorage:
     if url.startswith('journal:///'):
         from optuna.storages.journal import JournalFileBackend
         return optuna.storages.JournalStorage(JournalFileBackend(url[len('journal:///'):]))
-    kwargs = {'connect_args': {'timeout': 60}} if url.startswith('sqlite') else {}
-    url = driver_url(url)
+    kwargs = {}
     if url.startswith('sqlite'):
+        kwargs = {'connect_args': {'timeout': 60}}
         _sqlite_wal()
+    url = driver_url(url)
     with warnings.catch_warnings():
         warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
         return optuna.storages.RDBStorage(
@@ -41,7 +42,9 @@ def make_storage(url: str, create: bool = True) -> optuna.storages.BaseStorage:
 def _sqlite_wal() -> None:
     """SQLite files in write-ahead-log mode, synced at checkpoints, not at each of the ~30
     commits of a trial (10 ms each here): a crash or a kill loses nothing, a power cut at
-    most the last commits, and the file stays consistent (sqlite.org/wal.html)."""
+    most the last commits, and the file stays consistent (sqlite.org/wal.html). Listened
+    for on every engine: RDBStorage connects inside its constructor, before its own engine
+    could be given a listener."""
     from sqlalchemy import event
     from sqlalchemy.engine import Engine
 
