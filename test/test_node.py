@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 from lidartune_ros.config import TargetConfig
+from lidartune_ros.data.conversions import pose_matrix
 from lidartune_ros.errors import NodeError
 from lidartune_ros.ros.environment import is_loopback_environment, ros_environment
 from lidartune_ros.ros.replay import LockstepPlayer
 from lidartune_ros.ros.target import Target
 
-from conftest import NODE_COMMAND
+from conftest import NODE_COMMAND, wait_for
 
 pytestmark = pytest.mark.xdist_group('kiss_icp_node')  # one worker starts the node once
 
@@ -70,6 +71,29 @@ def test_one_odometry_per_cloud_with_the_same_stamps(target, player, small_seq):
     gt = small_seq.gt.relative_to_first()
     end_error = np.linalg.norm(result.trajectory.positions[-1] - gt.positions[-1])
     assert end_error < 0.05 * np.linalg.norm(gt.positions[-1])
+
+
+def test_the_odometry_is_published_on_tf(target, player, small_seq, ros_node):
+    tf2_msgs = pytest.importorskip('tf2_msgs.msg', reason='tf2_msgs: run scripts/tf2_msgs')
+    got = []
+    sub = ros_node.create_subscription(tf2_msgs.TFMessage, '/tf', got.append, 100)
+    try:
+        assert wait_for(lambda: ros_node.executor.spin_once(timeout_sec=0.05)
+                        or sub.get_publisher_count() > 0, 10.0, 0.0), 'no /tf publisher'
+        target.reset()
+        result = player.play(small_seq, alive=target.alive)
+        wait_for(lambda: ros_node.executor.spin_once(timeout_sec=0.05)
+                 or len(got) >= len(small_seq), 5.0, 0.0)
+    finally:
+        ros_node.destroy_subscription(sub)
+    assert len(got) == len(small_seq)
+    for msg, stamp, pose in zip(got, small_seq.stamps_ns, result.trajectory.poses):
+        (tf,) = msg.transforms
+        assert (tf.header.frame_id, tf.child_frame_id) == ('odom_lidar', small_seq.frame_id)
+        assert tf.header.stamp.sec * 10**9 + tf.header.stamp.nanosec == stamp
+        t, r = tf.transform.translation, tf.transform.rotation
+        np.testing.assert_allclose([t.x, t.y, t.z], pose[:3, 3], atol=1e-9)
+        assert pose_matrix(t, r) == pytest.approx(pose, abs=1e-9)
 
 
 def test_pipelined_replay_gives_the_same_trajectory(target, player, small_seq):

@@ -1,6 +1,7 @@
 """What a ROS user types: a colcon build of this package, then ``ros2 run``, ``ros2 launch``,
 ``ros2 param``, ``ros2 topic`` and ``ros2 service`` (the real ros2cli of ``../shared/ros2cli``)."""
 
+import importlib.util
 import shutil
 import signal
 import subprocess
@@ -152,10 +153,13 @@ def test_ros2_launch_starts_a_bundled_node_as_kiss_icp_s_launch_file_does(worksp
     params.write_text(yaml.safe_dump({'kiss_icp_node': {'ros__parameters': {
         'mapping.voxel_size': 0.7, 'registration.max_num_threads': 1}}}))
     node = _user_shell(workspace, 'launch', 'lidartune_ros', 'kiss_icp.launch.py',
-                       'topic:=/velodyne_points', f'config_file:={params}')
+                       'topic:=/velodyne_points', f'config_file:={params}',
+                       'invert_odom_tf:=true')
     try:
         voxel = _until_answered(workspace, 'param', 'get', '--no-daemon', '--timeout', '10',
                                 '/kiss_icp_node', 'mapping.voxel_size')
+        invert = _until_answered(workspace, 'param', 'get', '--no-daemon', '--timeout', '10',
+                                 '/kiss_icp_node', 'invert_odom_tf')
         topics = _until_answered(workspace, 'node', 'info', '--no-daemon', '--spin-time', '3',
                                  '/kiss_icp_node')  # discovery is slow on a busy machine
     finally:
@@ -163,6 +167,9 @@ def test_ros2_launch_starts_a_bundled_node_as_kiss_icp_s_launch_file_does(worksp
         node.communicate(timeout=60)
     assert 'Double value is: 0.7' in voxel, voxel
     assert '/velodyne_points: sensor_msgs/msg/PointCloud2' in topics, topics
+    assert 'Boolean value is: True' in invert, invert
+    if importlib.util.find_spec('tf2_msgs'):
+        assert '/tf: tf2_msgs/msg/TFMessage' in topics, topics
     assert (workspace / 'lidartune_ros' / 'share' / 'lidartune_ros' / 'rviz' /
             'lidartune.rviz').is_file()  # rviz2 -d $(ros2 pkg prefix --share ...)/rviz/...
 

@@ -26,7 +26,10 @@ ODOMETRY_ARGUMENTS = {  # name: (default, what)
     'use_sim_time': ('false', 'use /clock (true when playing a bag with --clock)'),
     'base_frame': ('', "the odometry's child frame (default: the cloud's frame)"),
     'lidar_odom_frame': ('odom_lidar', "the odometry's frame"),
+    'publish_odom_tf': ('true', 'publish the odometry on /tf'),
+    'invert_odom_tf': ('false', 'publish base_frame -> lidar_odom_frame on /tf instead'),
 }
+FLAGS = ('use_sim_time', 'publish_odom_tf', 'invert_odom_tf')  # true or false
 
 
 def tune_launch() -> LaunchDescription:
@@ -57,9 +60,9 @@ def odometry_launch(node: str = '') -> LaunchDescription:
 
 def _odometry_node(context) -> list[Node]:
     value = {name: LaunchConfiguration(name).perform(context) for name in ODOMETRY_ARGUMENTS}
-    parameters = [{'use_sim_time': value['use_sim_time'].lower() == 'true',
-                   'base_frame': value['base_frame'],
-                   'lidar_odom_frame': value['lidar_odom_frame']}]
+    parameters = [{'base_frame': value['base_frame'],
+                   'lidar_odom_frame': value['lidar_odom_frame'],
+                   **{flag: value[flag].lower() == 'true' for flag in FLAGS}}]
     if value['config_file']:
         parameters.append(value['config_file'])
     return [Node(package='lidartune_ros', executable=value['node'], name=value['node'],

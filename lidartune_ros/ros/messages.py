@@ -5,7 +5,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import Imu as ImuMsg
 from sensor_msgs.msg import PointCloud2, PointField
@@ -76,6 +76,16 @@ def to_odometry_msg(pose: np.ndarray, stamp: Time, frame_id: str, child_frame_id
     cov[[0, 7, 14]] = position_cov
     cov[[21, 28, 35]] = orientation_cov
     msg.pose.covariance = cov.tolist()
+    return msg
+
+
+def to_transform_msg(pose: np.ndarray, stamp: Time, frame_id: str,
+                     child_frame_id: str) -> TransformStamped:
+    """``frame_id <- child_frame_id`` = the 4x4 ``pose``, as a geometry_msgs/TransformStamped."""
+    msg = TransformStamped()
+    msg.header.stamp, msg.header.frame_id, msg.child_frame_id = stamp, frame_id, child_frame_id
+    t, r = msg.transform.translation, msg.transform.rotation
+    (t.x, t.y, t.z), (r.x, r.y, r.z, r.w) = position_quaternion(pose)
     return msg
 
 

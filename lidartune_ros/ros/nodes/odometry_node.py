@@ -39,6 +39,7 @@ from lidartune_ros.errors import SequenceError
 from lidartune_ros.pipelines.spec import Inertial, LidarOdometry, Pipeline, Tunable
 from lidartune_ros.ros.messages import imu_from_msg, to_odometry_msg
 from lidartune_ros.ros.nodes.imu_gate import ImuGate
+from lidartune_ros.ros.nodes.odom_tf import OdomTf
 
 FRAMES = {'base_frame': '', 'lidar_odom_frame': 'odom_lidar'}
 IMU_QUEUE = 5000  # IMU messages the node holds: seconds at 1 kHz
@@ -59,7 +60,7 @@ def descriptor(name: str, spec: Tunable) -> ParameterDescriptor:
 
 
 class OdometryNode(Node):
-    """Wiring only: parameters, one subscription, one publisher, the reset service."""
+    """Wiring only: parameters, one subscription, the odometry (and /tf), the reset service."""
 
     def __init__(self, pipeline: Pipeline | Callable[[Node], Pipeline], node_name: str = '',
                  **kwargs) -> None:
@@ -88,6 +89,7 @@ class OdometryNode(Node):
             reliability=(ReliabilityPolicy.RELIABLE if self.get_parameter('qos_reliable').value
                          else ReliabilityPolicy.BEST_EFFORT))
         self._odom_pub = self.create_publisher(Odometry, pipeline.odom_topic, qos)
+        self._odom_tf = OdomTf(self)
         self.create_subscription(PointCloud2, 'pointcloud_topic', self._on_cloud, qos)
         self._imu_sub = None if not pipeline.inertial else self.create_subscription(
             Imu, 'imu_topic', self._on_imu, QoSProfile(
@@ -168,11 +170,12 @@ class OdometryNode(Node):
             self.get_logger().error(f'pipeline error: {type(err).__name__}: {err}')
             pose = np.full((4, 4), np.nan)
         child = self.get_parameter('base_frame').value or msg.header.frame_id
+        frame = self.get_parameter('lidar_odom_frame').value
         self._odom_pub.publish(to_odometry_msg(
-            pose, msg.header.stamp,
-            self.get_parameter('lidar_odom_frame').value, child,
+            pose, msg.header.stamp, frame, child,
             self.get_parameter('position_covariance').value,
             self.get_parameter('orientation_covariance').value))
+        self._odom_tf.publish(pose, msg.header.stamp, frame, child)
 
     def _on_gate_timer(self) -> None:
         """After a stall the timer may run before the IMU callbacks: take what came first."""
