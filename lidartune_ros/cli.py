@@ -23,9 +23,11 @@ LOG = logging.getLogger('lidartune')
 def _simulate(args: argparse.Namespace) -> int:
     from lidartune_ros.data.bag_writer import write_sequence
     from lidartune_ros.data.conversions import mount_pose
+    from lidartune_ros.heap import keep_freed_memory
     from lidartune_ros.simulate import FROM_REST_S, simulate
     if args.trajectory and not Path(args.trajectory).is_file():
         raise LidartuneError(f'--trajectory {args.trajectory}: no such file')
+    keep_freed_memory()
     try:
         seq = simulate(args.sensor, args.scene, args.frames, trajectory=args.trajectory,
                        start=args.start, seed=args.seed, name=Path(args.out).name,
