@@ -65,7 +65,9 @@ def _augment(args: argparse.Namespace) -> int:
     from lidartune_ros.data.bag import read_sequence
     from lidartune_ros.data.bag_writer import write_sequence
     from lidartune_ros.data.ground_truth import GroundTruthSource
+    from lidartune_ros.heap import keep_freed_memory
     cfg = AugmentConfig(**{f.name: getattr(args, f.name) for f in fields(AugmentConfig)})
+    keep_freed_memory()
     seq = read_sequence(args.in_bag, args.cloud_topic, GroundTruthSource(topic=args.gt_topic),
                         carry='all')
     out_dir = Path(args.out_dir)

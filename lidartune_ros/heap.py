@@ -2,8 +2,8 @@
 
 Ray casting a sweep allocates and frees tens of MB of numpy temporaries. glibc serves blocks
 over its mmap threshold from fresh pages and trims the heap top after frees, so every sweep
-page-faults them in again: about a tenth of ``lidartune simulate``'s time
-(``benchmarks/throughput.py``). The environment variables ``MALLOC_MMAP_THRESHOLD_`` and
+page-faults them in again: about a tenth of the time of ``lidartune simulate`` and
+``augment``. The environment variables ``MALLOC_MMAP_THRESHOLD_`` and
 ``MALLOC_TRIM_THRESHOLD_`` do the same, but only from a process's start.
 """
 
