@@ -203,9 +203,6 @@ def pytest_collection_modifyitems(config, items):
         shared = [f'{name}={params[name]}' for name in SHARED_FIXTURES if name in params]
         if shared:
             item.add_marker(pytest.mark.xdist_group(f'{item.module.__name__}:{",".join(shared)}'))
-    # The slow tests first (else in their order): pytest-xdist hands tests out in this order,
-    # and a long test handed out last keeps one worker busy while the others have finished.
-    items.sort(key=lambda item: item.get_closest_marker('slow') is None)
 
 
 # ``LIDARTUNE_SLOW_LIMIT_S`` (CI sets 60): a test that runs longer without a ``slow`` marker
