@@ -90,7 +90,8 @@ def test_worker_killed_mid_trial_is_failed_stale_and_retried(tmp_path, small_bag
                     states=(optuna.trial.TrialState.RUNNING,))
             except KeyError:  # study not created yet
                 return None
-            busy = {t.user_attrs.get('worker', '').rsplit(':', 1)[-1] for t in running}
+            busy = {t.user_attrs.get('worker', '').rsplit(':', 1)[-1] for t in running
+                    if t.params}  # its values drawn: the retry must draw the same
             return next((int(pid) for pid in found if pid in busy), None)
 
         def killed_in_a_trial() -> bool:
