@@ -91,9 +91,8 @@ def test_the_odometry_is_published_on_tf(target, player, small_seq, ros_node):
         (tf,) = msg.transforms
         assert (tf.header.frame_id, tf.child_frame_id) == ('odom_lidar', small_seq.frame_id)
         assert tf.header.stamp.sec * 10**9 + tf.header.stamp.nanosec == stamp
-        t, r = tf.transform.translation, tf.transform.rotation
-        np.testing.assert_allclose([t.x, t.y, t.z], pose[:3, 3], atol=1e-9)
-        assert pose_matrix(t, r) == pytest.approx(pose, abs=1e-9)
+        assert pose_matrix(tf.transform.translation, tf.transform.rotation) == \
+            pytest.approx(pose, abs=1e-9)
 
 
 def test_pipelined_replay_gives_the_same_trajectory(target, player, small_seq):
