@@ -28,6 +28,10 @@ from lidartune_ros.storage_url import STORAGE_ENV
 # How long a new participant may take to discover a node already on its domain: measured
 # 0.01-1 s on an idle 2-core machine, up to 3 s with both cores busy.
 DISCOVERY_S = 5.0
+# On a domain of the study's own, once the node answers: all it offers was announced before it
+# spun (the shipped profiles announce every 250 ms), so a reset service not seen by then is not
+# coming; a second covers the announcements in flight.
+OWN_DOMAIN_DISCOVERY_S = 1.0
 ERROR_WORDS = re.compile(r'error|fail|exception|abort|fatal|segmentation', re.IGNORECASE)
 TYPE_NAMES = {ParameterType.PARAMETER_BOOL: 'bool', ParameterType.PARAMETER_INTEGER: 'integer',
               ParameterType.PARAMETER_DOUBLE: 'double', ParameterType.PARAMETER_STRING: 'string'}
@@ -259,7 +263,8 @@ class Target:
             raise NodeError(f'{self.name} rejected {dict(values)}: {result.reason}')
 
     def has_reset(self) -> bool:
-        return self.reset_client.wait_for_service(timeout_sec=DISCOVERY_S)
+        patience = DISCOVERY_S if self.shared_domain else OWN_DOMAIN_DISCOVERY_S
+        return self.reset_client.wait_for_service(timeout_sec=patience)
 
     def reset(self) -> None:
         if not self.reset_client.wait_for_service(timeout_sec=5.0):
