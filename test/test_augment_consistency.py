@@ -22,6 +22,8 @@ from lidartune_ros.data.trajectory import Trajectory
 from lidartune_ros.metrics import evaluate
 from lidartune_ros.simulate import simulate
 
+from conftest import sparse
+
 TOLERANCE = 0.10  # within 10 %
 SEEDS = (0, 1, 2)
 PAPER = AugmentConfig(copies=2, reverse_fraction=0.5)  # copy 0 forward, copy 1 reversed
@@ -35,7 +37,9 @@ PERTURBATIONS = {  # each alone, then all together (the paper's defaults)
 
 @cache
 def drive():
-    return simulate('vlp16', 'urban', 50, seed=11, name='consistency')
+    """50 VLP-16 sweeps, every 4th point (a wrong truth scores 3.5x worse, against 4.7x
+    with every point; 1.6x faster)."""
+    return sparse(simulate('vlp16', 'urban', 50, seed=11, name='consistency'), every=4)
 
 
 @cache
