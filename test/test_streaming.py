@@ -119,7 +119,7 @@ def peak_kb(*args: str, timeout: float = 900) -> int:
 
 
 def _peak_kb(tmp_path: Path, n_scans: int) -> int:
-    bag = write_sequence(tmp_path / f'c{n_scans}', corridor(n_scans, f'c{n_scans}'))
+    bag = write_sequence(tmp_path / f'c{n_scans}', corridor(n_scans, f'c{n_scans}', 3000))
     cfg = {'study': {'name': 'long', 'n_trials': 1, 'sampler': {'type': 'random', 'seed': 0}},
            'target': {'node': '/kiss_icp_node', 'command': NODE_COMMAND},
            'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.8, 'high': 1.2}},
@@ -132,8 +132,10 @@ def _peak_kb(tmp_path: Path, n_scans: int) -> int:
 
 @pytest.mark.slow
 def test_the_tuners_memory_does_not_grow_with_the_sequence(tmp_path, ros_node):
-    short, long = _peak_kb(tmp_path, 200), _peak_kb(tmp_path, 2000)
-    assert long <= 1.10 * short, (short, long)  # 2,000 scans x 2 runs, then x 2 evaluated
+    # 700 scans of 3,000 points: the bytes of 2,000 of 1,000, in half the time (a scan's
+    # replay costs about as much at either size)
+    short, long = _peak_kb(tmp_path, 70), _peak_kb(tmp_path, 700)
+    assert long <= 1.10 * short, (short, long)  # 700 scans x 2 runs, then x 2 evaluated
 
 
 @pytest.mark.slow

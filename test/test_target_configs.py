@@ -33,10 +33,10 @@ def test_every_ready_made_target_has_a_stand_in():
 def test_a_ready_made_target_tunes_its_stand_in_in_respawn_mode(tmp_path, name, imu_seq):
     cfg = yaml.safe_load((TARGETS / name).read_text())
     walk = sparse(imu_seq)
-    train, test = (write_sequence(tmp_path / name, walk) for name in ('train', 'test'))
+    train = write_sequence(tmp_path / 'train', walk)
     cfg['target'] |= {'command': STAND_INS[name], 'reset_service': '/no_such/reset'}
     cfg['study'] |= {'n_trials': 2, 'sampler': {'type': 'random', 'seed': 0}}
-    cfg['data'] |= {'train': [str(train)], 'test': [str(test)]}
+    cfg['data'] |= {'train': [str(train)], 'test': []}  # a test split: test_tune_e2e.py
     cfg['objective'] = {'metric': 'rpe'}
     config, out = tmp_path / name, tmp_path / 'out'
     config.write_text(yaml.safe_dump(cfg))
