@@ -1,6 +1,7 @@
 """The guard between the tuner and a node: it passes SIGINT on, ends with the node, and kills
-what the node leaves behind."""
+what the node leaves behind; a node held stopped is continued to act on the tuner's SIGINT."""
 
+import os
 import signal
 import subprocess
 import sys
@@ -46,3 +47,16 @@ def test_a_node_that_ignores_sigint_is_killed_after_the_grace():
     assert time.monotonic() - start >= GRACE_S - 0.1
     assert wait_for(lambda: not alive([grandchild]), 5)
     assert proc.stderr.read() == ''  # no traceback
+
+
+def test_a_stopped_node_is_continued_to_act_on_its_sigint(tmp_path):
+    """A node held by SIGSTOP (a debugger, Ctrl+Z) ends on the tuner's SIGINT at once, not
+    after the SIGINT's and the SIGTERM's waits."""
+    from lidartune_ros.ros.target import NodeProcess
+    node = NodeProcess([sys.executable, '-c', NODE], {}, tmp_path / 'node.log')
+    assert wait_for(lambda: (tmp_path / 'node.log').read_text().strip(), 10)  # its handler set
+    os.killpg(node.proc.pid, signal.SIGSTOP)  # the guard and the node: a session of its own
+    start = time.monotonic()
+    node.stop(timeout_s=5.0)
+    assert time.monotonic() - start < 2.5, 'waited out a signal it could not act on'
+    assert node.proc.returncode == 3  # through the node's own SIGINT handler

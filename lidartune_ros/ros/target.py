@@ -108,6 +108,8 @@ class NodeProcess:
                 break
             try:
                 os.killpg(self.proc.pid, sig)
+                if sig != signal.SIGKILL:  # a stopped node (SIGSTOP, a debugger) acts on it
+                    os.killpg(self.proc.pid, signal.SIGCONT)  # once continued, as kill(1) does
             except ProcessLookupError:
                 break
             try:
