@@ -71,7 +71,10 @@ def fast_dds_default(tmp: Path) -> Path:
     """The shipped profile without its announcement period (Fast DDS's 3 s)."""
     text = config_file(PROFILE_NAME).read_text()
     path = tmp / 'fastdds_3s.xml'
-    path.write_text(re.sub(r'\s*<!--[^>]*-->\s*<builtin>.*?</builtin>', '', text, flags=re.S))
+    stripped, found = re.subn(r'\s*<!--[^>]*-->\s*<builtin>.*?</builtin>', '', text, flags=re.S)
+    if found != 1:
+        sys.exit(f'node_startup: no announcement period to take out of {PROFILE_NAME}')
+    path.write_text(stripped)
     return path
 
 

@@ -25,7 +25,7 @@
       <useBuiltinTransports>false</useBuiltinTransports>
       <!-- A participant announces itself every 250 ms instead of Fast DDS's 3 s: a node
            started after this one finds it within one period (a node's services answered
-           3.5 s after its start with 3 s, 1.0-1.3 s with 250 ms; benchmarks/discovery.py) -->
+           3.5 s after its start with 3 s, 1.0-1.3 s with 250 ms; benchmarks/node_startup.py) -->
       <builtin>
         <discovery_config>
           <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
