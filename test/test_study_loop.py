@@ -204,6 +204,17 @@ def test_a_failed_final_evaluation_is_reported_not_fatal(tmp_path):
     assert not (tmp_path / 'trajectories' / 'unseen_best.tum').exists()
 
 
+def test_a_chosen_trial_with_the_baseline_values_is_replayed_once(tmp_path):
+    tuner, evaluator = _tuner(tmp_path, n_trials=1)
+    tuner.run(1)  # the baseline only: it is the chosen trial
+    calls = len(evaluator.calls)
+    text = tuner.finish().summary
+    assert evaluator.calls[calls:] == [(1.0, 'run0')]  # one replay, not one per label
+    assert '| run0 | train | 1.0000 | 1.0000 | +0.0 % |' in text
+    assert {p.name for p in (tmp_path / 'trajectories').iterdir()} >= {'run0_baseline.tum',
+                                                                       'run0_best.tum'}
+
+
 class NanEvaluator(FakeEvaluator):
     """Scores NaN away from the baseline: an objective that breaks down."""
 

@@ -33,13 +33,16 @@ def evaluate_split(evaluator: 'Evaluator', values: dict[str, Any], sequences: li
 
 def evaluated(evaluator: 'Evaluator', data: 'Data', baseline: dict[str, Any],
               chosen: optuna.trial.FrozenTrial) -> Outcome:
-    """Baseline and ``chosen`` replayed on every train (un-augmented) and test sequence."""
-    values = {'baseline': baseline, 'best': dict(chosen.params)}
+    """Baseline and ``chosen`` replayed on every train (un-augmented) and test sequence;
+    once, when ``chosen`` has the baseline's values."""
+    best = dict(chosen.params)
     rows, failures = [], {}
     trajectories: dict[str, dict[str, Trajectory]] = {'gt': ground_truth(data),
                                                       'baseline': {}, 'best': {}}
     for split, seqs in (('train', data.train_raw), ('test', data.test)):
-        scores = {label: evaluate_split(evaluator, v, seqs) for label, v in values.items()}
+        scores = {'baseline': evaluate_split(evaluator, baseline, seqs)}
+        scores['best'] = (scores['baseline'] if best == baseline
+                          else evaluate_split(evaluator, best, seqs))
         for label, results in scores.items():
             for seq, result in zip(seqs, results):
                 if isinstance(result, LidartuneError):
