@@ -198,9 +198,6 @@ SHARED_FIXTURES = ('node',)
 
 
 def pytest_collection_modifyitems(config, items):
-    # the slow tests first: pytest-xdist hands out tests in this order, so the run ends on
-    # short tests instead of a worker left alone with a minute-long one
-    items.sort(key=lambda item: 'slow' not in item.keywords)
     for item in items:
         params = getattr(getattr(item, 'callspec', None), 'params', {})
         shared = [f'{name}={params[name]}' for name in SHARED_FIXTURES if name in params]
