@@ -7,6 +7,7 @@ from pathlib import Path as FilePath
 
 import numpy as np
 import optuna
+import pytest
 import yaml
 from nav_msgs.msg import Path
 from rclpy.parameter_client import AsyncParameterClient
@@ -29,8 +30,10 @@ def _positions(path) -> np.ndarray:
                      for s in path.poses])
 
 
+@pytest.mark.slow  # 15-80 s: a study that starts its own node, stopped after two trials
 def test_watch_and_stop_a_running_study(tmp_path, small_bag, small_seq, ros_node):
-    cfg = {'study': {'name': 'watched', 'n_trials': 400, 'sampler': {'type': 'random'}},
+    cfg = {'study': {'name': 'watched', 'n_trials': 400,
+                     'sampler': {'type': 'random', 'seed': 0}},
            'target': {'node': '/kiss_icp_node', 'command': NODE_COMMAND},
            'parameters': {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}},
            'fixed': {'data.max_range': 100},
