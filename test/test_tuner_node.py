@@ -30,7 +30,7 @@ def _positions(path) -> np.ndarray:
                      for s in path.poses])
 
 
-@pytest.mark.slow  # 15-80 s: a study that starts its own node, stopped after two trials
+@pytest.mark.slow  # 11-81 s: a study that starts its own node, stopped after two trials
 def test_watch_and_stop_a_running_study(tmp_path, small_bag, small_seq, ros_node):
     cfg = {'study': {'name': 'watched', 'n_trials': 400,
                      'sampler': {'type': 'random', 'seed': 0}},
