@@ -130,10 +130,9 @@ def draw_parameter(study: optuna.Study, name: str, label: str):
         x = np.array(values, dtype=float)
         ax.scatter(x, y, s=14, label='trial')
         if np.ptp(x) > 0 and len(np.unique(x)) > 2:  # what the sampler tried
-            from scipy.stats import gaussian_kde  # 2 s to import: only for this figure
             grid = np.linspace(x.min(), x.max(), 200)
             twin = ax.twinx()
-            twin.fill_between(grid, gaussian_kde(x)(grid), alpha=0.25, color='C1')
+            twin.fill_between(grid, density(x, grid), alpha=0.25, color='C1')
             twin.set_yticks([])
             ax.set_zorder(twin.get_zorder() + 1)  # points above the density
             ax.patch.set_visible(False)
@@ -142,6 +141,15 @@ def draw_parameter(study: optuna.Study, name: str, label: str):
     ax.set_xlabel(name)
     ax.set_ylabel(label)
     return fig
+
+
+def density(x: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Gaussian kernel density of the samples ``x`` at ``grid``, Scott's bandwidth: what
+    ``scipy.stats.gaussian_kde`` gives in 1-D, written out because importing scipy.stats
+    costs 0.7-1.1 s of CPU in every tuner that writes a report."""
+    bandwidth = np.std(x, ddof=1) * len(x) ** -0.2
+    z = (grid[:, None] - x[None, :]) / bandwidth
+    return np.exp(-0.5 * z**2).sum(axis=1) / (len(x) * bandwidth * np.sqrt(2.0 * np.pi))
 
 
 def _choices(study: optuna.Study, name: str, values: list) -> list | None:
