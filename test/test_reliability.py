@@ -17,7 +17,15 @@ import yaml
 
 from lidartune_ros.ros.environment import ros_environment
 
-from conftest import NODE_COMMAND, alive, descendants, output_of, sigkill_leaves_nothing, wait_for
+from conftest import (
+    NODE_COMMAND,
+    alive,
+    descendants,
+    output_of,
+    sigkill_leaves_nothing,
+    sparse,
+    wait_for,
+)
 
 SPACE = {'mapping.voxel_size': {'type': 'float', 'low': 0.5, 'high': 2.0}}
 
@@ -114,11 +122,12 @@ def test_sigint_stops_cleanly_and_keeps_finished_trials(tmp_path, small_bag, sig
 
 @pytest.fixture(scope='module')
 def long_bag(tmp_path_factory) -> Path:
-    """90 sweeps: a replay of seconds, so a kill 0.3 s into a warm trial lands in it."""
+    """90 sweeps, every 4th point: a replay of seconds, so a kill 0.3 s into a warm trial
+    lands in it."""
     from lidartune_ros.data.bag_writer import write_sequence
     from lidartune_ros.simulate import simulate
     return write_sequence(tmp_path_factory.mktemp('long') / 'long',
-                          simulate('vlp16', 'urban', 90, seed=7, name='long'))
+                          sparse(simulate('vlp16', 'urban', 90, seed=7, name='long'), 4))
 
 
 def _trial_with_a_node(out: Path, tuner: subprocess.Popen,
