@@ -67,7 +67,12 @@ def test_a_campaign_stopped_by_its_budget_resumes_to_the_same_trials(tmp_path):
             break
     assert stops[0]['complete'] < 3  # it did stop before the end
     assert stops[-1]['evaluated']
-    assert trials(tmp_path, 'stepped') == trials(tmp_path, 'whole')
+    stepped, whole = trials(tmp_path, 'stepped'), trials(tmp_path, 'whole')
+    assert [params for params, _ in stepped] == [params for params, _ in whole]
+    # the same parameters replayed in other processes score alike to rounding, not bit for
+    # bit (seen: 2.201864561556974 against 2.2018645615569867)
+    assert [value for _, value in stepped] == pytest.approx([value for _, value in whole],
+                                                            rel=1e-6)
     table = campaign(tmp_path, 'table', 'stepped')
     assert table.returncode == 0 and '| tuned |' in table.stdout and 'partial' not in table.stdout
 
