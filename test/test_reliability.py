@@ -75,9 +75,13 @@ def _held(pids: list[int]) -> Iterator[None]:
     try:
         yield
     finally:
-        for pid in pids:
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, signal.SIGCONT)
+        _resume(pids)
+
+
+def _resume(pids: list[int]) -> None:
+    for pid in pids:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGCONT)
 
 
 def _wait_mid_trial(out: Path, completed: int) -> None:
@@ -238,17 +242,28 @@ def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, long_bag):
 
 @pytest.mark.slow
 def test_tuner_killed_and_started_again_retries_the_stale_trial(tmp_path, small_bag):
-    out, config = tmp_path / 'out', _config(tmp_path, small_bag, 4)
+    n_trials = 6
+    out, config = tmp_path / 'out', _config(tmp_path, small_bag, n_trials)
     tuner = _start_tuner(config, out)
-    nodes = []
+    nodes: list[int] = []
+
+    def held_in_a_trial() -> bool:
+        """The node stopped while a trial runs; stopped between two, it is let go on (a
+        check, then a stop, missed the last trials of a study under load)."""
+        nodes[:] = descendants(tuner.pid)
+        for pid in nodes:
+            os.kill(pid, signal.SIGSTOP)
+        if _n(out, optuna.trial.TrialState.RUNNING) == 1:
+            return True
+        _resume(nodes)
+        return False
     try:
-        _wait_mid_trial(out, 1)
-        nodes = descendants(tuner.pid)
-        with _held(nodes):
-            assert wait_for(lambda: _n(out, optuna.trial.TrialState.RUNNING) == 1, 30)
-            tuner.kill()  # SIGKILL: no handler runs, the trial stays RUNNING
-            tuner.wait(30)
+        assert wait_for(lambda: _n(out, optuna.trial.TrialState.COMPLETE) >= 1, 120)
+        assert wait_for(held_in_a_trial, 30, 0.05)
+        tuner.kill()  # SIGKILL: no handler runs, the trial stays RUNNING
+        tuner.wait(30)
     finally:
+        _resume(nodes)
         tuner.kill()
     assert wait_for(lambda: not alive(nodes), 10), 'the node outlived its killed tuner'
     before = _study(out)
@@ -270,7 +285,7 @@ def test_tuner_killed_and_started_again_retries_the_stale_trial(tmp_path, small_
              if t.system_attrs.get('failed_trial') == stale[0].number]
     assert len(retry) == 1 and retry[0].state == optuna.trial.TrialState.COMPLETE
     assert retry[0].params == stale[0].params
-    assert len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) == 4
+    assert len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) == n_trials
 
 
 @pytest.mark.slow
