@@ -2,7 +2,7 @@
 # (its defaults suit the urban scene; among trees a lower initial threshold does better).
 # Relative paths: beside this file, else in the working directory (./scripts/demo runs from
 # the repository's root; a copy in share/ from wherever you make the bags).
-# 16 trials in two processes (two nodes): 2½–4½ minutes here, a minute more with the set-up.
+# 16 trials in two processes (two nodes): about 1½ minutes here, 2 with the set-up.
 study:
   name: demo_kiss_vlp16
   n_trials: 16

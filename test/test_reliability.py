@@ -70,12 +70,16 @@ def _n(out: Path, state: optuna.trial.TrialState) -> int:
 def _held(pids: list[int]) -> Iterator[None]:
     """The processes ``pids`` stopped (SIGSTOP) inside the block, resumed after: a node held
     keeps its trial RUNNING (a signal or a kill between two trials would find none)."""
-    for pid in pids:
-        os.kill(pid, signal.SIGSTOP)
+    _stop(pids)
     try:
         yield
     finally:
         _resume(pids)
+
+
+def _stop(pids: list[int]) -> None:
+    for pid in pids:
+        os.kill(pid, signal.SIGSTOP)
 
 
 def _resume(pids: list[int]) -> None:
@@ -221,14 +225,11 @@ def test_hung_node_fails_the_trial_within_the_scan_timeout(tmp_path, long_bag):
     try:
         _wait_mid_trial(out, 1)
         nodes = descendants(tuner.pid)
-        for pid in nodes:
-            os.kill(pid, signal.SIGSTOP)  # alive, but silent
+        _stop(nodes)  # alive, but silent
         stopped = datetime.datetime.now()
         log = output_of(tuner, 120)
     finally:
-        for pid in nodes:
-            with contextlib.suppress(ProcessLookupError):  # the tuner may have killed it
-                os.kill(pid, signal.SIGCONT)
+        _resume(nodes)  # those the tuner has not killed
         tuner.kill()
     study = _study(out)
     hung = study.trials[1]
@@ -251,8 +252,7 @@ def test_tuner_killed_and_started_again_retries_the_stale_trial(tmp_path, small_
         """The node stopped while a trial runs; stopped between two, it is let go on (a
         check, then a stop, missed the last trials of a study under load)."""
         nodes[:] = descendants(tuner.pid)
-        for pid in nodes:
-            os.kill(pid, signal.SIGSTOP)
+        _stop(nodes)
         if _n(out, optuna.trial.TrialState.RUNNING) == 1:
             return True
         _resume(nodes)

@@ -88,7 +88,6 @@ def test_bool_and_categorical_parameters_are_drawn_per_choice(study_out, name, t
     plt.close(fig)
 
 
-
 def test_the_sampling_density_is_scipys_gaussian_kde():
     from scipy.stats import gaussian_kde
 
@@ -96,6 +95,7 @@ def test_the_sampling_density_is_scipys_gaussian_kde():
     x = np.random.default_rng(3).lognormal(0.0, 0.5, 23)
     grid = np.linspace(x.min() - 1.0, x.max() + 1.0, 101)
     np.testing.assert_allclose(density(x, grid), gaussian_kde(x)(grid), rtol=1e-9, atol=1e-15)
+
 
 @pytest.mark.slow
 def test_pruned_studies_show_the_intermediate_values(tmp_path):
