@@ -228,10 +228,10 @@ def load(name: str, arm: str) -> optuna.Study | None:
     path = journal(name, arm)
     if not path.exists():
         return None
-    storage = optuna.storages.JournalStorage(
-        optuna.storages.journal.JournalFileBackend(str(path)))
+    from lidartune_ros.storage_url import make_storage
     try:
-        return optuna.load_study(study_name=f'{name}_{arm}', storage=storage)
+        return optuna.load_study(study_name=f'{name}_{arm}',
+                                 storage=make_storage(f'journal:///{path}'))
     except KeyError:
         return None
 
@@ -447,7 +447,8 @@ def main() -> int:
     p = sub.add_parser('advance', help='run trials until the budget is spent')
     p.add_argument('name')
     p.add_argument('--budget-min', type=float, required=True)
-    p.add_argument('--workers', type=int, default=1)
+    p.add_argument('--workers', type=int, default=1,
+                   help='tuner processes, a node each (two on an otherwise idle 2-core host)')
     p = sub.add_parser('status', help='per arm: trials done, evaluated, wall time')
     p.add_argument('name')
     p.add_argument('--json', action='store_true')

@@ -17,15 +17,19 @@ GRACE_S = 20  # a trial without a heartbeat this long [s] is failed and retried
 
 
 def make_storage(url: str, create: bool = True) -> optuna.storages.BaseStorage:
-    """RDB storage (SQLite, PostgreSQL, MySQL) with heartbeats: a dead worker's trial is
-    failed after ``GRACE_S`` and retried; ``journal:///path`` for Optuna's journal file.
+    """RDB storage (SQLite, PostgreSQL, MySQL) or ``journal:///path`` (Optuna's journal file),
+    with heartbeats: a dead worker's trial is failed after ``GRACE_S`` and retried.
     ``create`` False: a SQLite or journal file that is not there is a LidartuneError (opening
     it would leave an empty one behind)."""
     if not create and (missing := _missing_file(url)):
         raise LidartuneError(f'no study storage at {missing}')
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
+        retry = optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=3)
     if url.startswith('journal:///'):
-        from optuna.storages.journal import JournalFileBackend
-        return optuna.storages.JournalStorage(JournalFileBackend(url[len('journal:///'):]))
+        from lidartune_ros.journal_heartbeat import JournalWithHeartbeats
+        return JournalWithHeartbeats(Path(url[len('journal:///'):]), HEARTBEAT_S, GRACE_S,
+                                     retry)
     kwargs = {}
     if url.startswith('sqlite'):
         kwargs = {'connect_args': {'timeout': 60}}
@@ -35,8 +39,7 @@ def make_storage(url: str, create: bool = True) -> optuna.storages.BaseStorage:
         warnings.simplefilter('ignore', optuna.exceptions.ExperimentalWarning)
         return optuna.storages.RDBStorage(
             url, engine_kwargs=kwargs, heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S,
-            heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(
-                max_retry=3))
+            heartbeat_stale_trial_callback=retry)
 
 
 def _sqlite_wal() -> None:

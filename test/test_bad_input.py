@@ -196,14 +196,6 @@ def test_a_trial_count_that_is_not_a_count(tmp_path, small_bag, args, needle):
     _untouched(url)
 
 
-def test_several_workers_on_journal_storage_are_refused(tmp_path, small_bag):
-    journal = f'journal:///{tmp_path / "study.log"}'
-    result = cli('tune', str(_config(tmp_path, small_bag)), '--out', str(tmp_path / 'out'),
-                 '--storage', journal, '--workers', '2')
-    _fails_cleanly(result, 'study.workers: journal storage records no heartbeats')
-    assert not (tmp_path / 'study.log').exists()
-
-
 def test_the_storage_url_from_the_environment(tmp_path, small_bag):
     import os
     out = tmp_path / 'out'

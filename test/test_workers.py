@@ -1,9 +1,11 @@
-"""Parallel workers on one study: local SQLite and a real PostgreSQL server (127.0.0.1:5432)."""
+"""Parallel workers on one study: local SQLite, a journal file and a real PostgreSQL server
+(127.0.0.1:5432)."""
 
 import os
 import signal
 import subprocess
 import sys
+import time
 import uuid
 from pathlib import Path
 
@@ -12,17 +14,19 @@ import pytest
 import yaml
 
 from lidartune_ros.ros.environment import ros_environment
-from lidartune_ros.storage_url import driver_url, mask_url
+from lidartune_ros.storage_url import make_storage, mask_url
 
 from conftest import NODE_COMMAND, postgres_or_skip, sigkill_leaves_nothing, wait_for
 
 COMPLETE, FAIL = optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL
 
 
-@pytest.fixture(params=['sqlite', 'postgresql'])
+@pytest.fixture(params=['sqlite', 'journal', 'postgresql'])
 def storage(request, tmp_path):
     if request.param == 'postgresql':
         return postgres_or_skip()
+    if request.param == 'journal':
+        return f'journal:///{tmp_path / "shared.journal"}'
     return f'sqlite:///{tmp_path / "shared.db"}'
 
 
@@ -49,7 +53,7 @@ def _tune(config: Path, out: Path, storage: str) -> subprocess.Popen:
 
 def _load(config: Path, storage: str) -> optuna.Study:
     name = yaml.safe_load(config.read_text())['study']['name']
-    return optuna.load_study(study_name=name, storage=driver_url(storage))
+    return optuna.load_study(study_name=name, storage=make_storage(storage))
 
 
 @pytest.mark.slow
@@ -77,8 +81,10 @@ def test_three_workers_share_one_study_exactly(tmp_path, small_bag, storage):
 
 
 @pytest.mark.slow
-def test_worker_killed_mid_trial_is_failed_stale_and_retried(tmp_path, small_bag):
-    storage = postgres_or_skip()
+@pytest.mark.parametrize('kind', ['postgresql', 'journal'])
+def test_worker_killed_mid_trial_is_failed_stale_and_retried(tmp_path, small_bag, kind):
+    storage = postgres_or_skip() if kind == 'postgresql' else \
+        f'journal:///{tmp_path / "shared.journal"}'
     config, out = _config(tmp_path, small_bag, 14, 2), tmp_path / 'out'
     proc = _tune(config, out, storage)
     try:
@@ -171,6 +177,53 @@ def test_stop_and_pause_reach_every_worker(tmp_path, small_bag, ros_node):
     study = _load(config, storage)
     assert len(study.trials) == paused < 200  # stopped where it was paused
     assert (out / 'best_params.yaml').is_file()
+
+
+def _url(kind: str, tmp_path: Path) -> str:
+    return f'journal:///{tmp_path / "s.journal"}' if kind == 'journal' else \
+        f'sqlite:///{tmp_path / "s.db"}'
+
+
+@pytest.mark.parametrize('kind', ['sqlite', 'journal'])
+def test_a_trial_without_heartbeats_for_the_grace_is_failed_and_retried(tmp_path, monkeypatch,
+                                                                         kind):
+    from lidartune_ros import storage_url
+    monkeypatch.setattr(storage_url, 'GRACE_S', 1)
+    study = optuna.create_study(storage=make_storage(_url(kind, tmp_path)), study_name='beats')
+    space = {'x': optuna.distributions.FloatDistribution(0.0, 1.0)}
+    dead, alive, silent = (study.ask(space) for _ in range(3))
+    study._storage.record_heartbeat(dead._trial_id)  # noqa: SLF001
+    time.sleep(2.1)  # SQLite keeps whole seconds: 2 s later by its clock
+    study._storage.record_heartbeat(alive._trial_id)  # noqa: SLF001
+    optuna.storages.fail_stale_trials(study)
+    state = {t.number: t.state for t in study.trials}
+    assert state[dead.number] == FAIL
+    assert state[alive.number] == state[silent.number] == optuna.trial.TrialState.RUNNING
+    retries = [t for t in study.trials if t.system_attrs.get('failed_trial') == dead.number]
+    assert len(retries) == 1 and retries[0].state == optuna.trial.TrialState.WAITING
+    assert retries[0].params == dead.params
+
+
+def test_a_journal_trial_is_ended_once_by_two_workers(tmp_path):
+    """As on an RDB storage: the second worker to fail a stale trial is told it has ended
+    (Optuna's journal says done to both, and both would retry it)."""
+    url = _url('journal', tmp_path)
+    first = optuna.create_study(storage=make_storage(url), study_name='beats')
+    trial = first.ask({'x': optuna.distributions.FloatDistribution(0.0, 1.0)})
+    second = make_storage(url)
+    assert first._storage.set_trial_state_values(trial._trial_id, FAIL)  # noqa: SLF001
+    with pytest.raises(optuna.exceptions.UpdateFinishedTrialError):
+        second.set_trial_state_values(trial._trial_id, FAIL)  # noqa: SLF001
+
+
+def test_a_journal_trial_that_ends_leaves_no_heartbeat_file(tmp_path):
+    study = optuna.create_study(storage=make_storage(_url('journal', tmp_path)))
+    trial = study.ask({'x': optuna.distributions.FloatDistribution(0.0, 1.0)})
+    study._storage.record_heartbeat(trial._trial_id)  # noqa: SLF001
+    beats = tmp_path / 's.journal.heartbeats'
+    assert (beats / str(trial._trial_id)).is_file()  # noqa: SLF001
+    study.tell(trial, 0.5)
+    assert not (beats / str(trial._trial_id)).exists()  # noqa: SLF001
 
 
 def test_a_heartbeat_survives_a_database_error(monkeypatch, caplog):

@@ -213,10 +213,6 @@ def effective_config(cfg: TunerConfig, node: TunerNode) -> TunerConfig:
         study = replace(study, workers=node.setting('workers'))
     if node.setting('timeout_min'):
         study = replace(study, timeout_min=float(node.setting('timeout_min')))
-    if study.workers > 1 and study.storage.startswith('journal'):
-        raise ConfigError('study.workers: journal storage records no heartbeats, so a killed '
-                          'worker\'s trial would never be retried: use sqlite:/// or '
-                          'postgresql:// for several workers')
     if study.workers > 1 and not cfg.target.command and cfg.target.mode != 'inprocess':
         raise ConfigError('study.workers: each worker starts its own node: set target.command')
     target = cfg.target
