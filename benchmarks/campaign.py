@@ -19,7 +19,8 @@ each), ``trials`` trials, trial 0 the node's defaults (the baseline); an arm's o
 ``pruner`` override the protocol's. ``advance`` runs the arms
 in order with ``lidartune tune --timeout-min`` (no trial starts after the budget; the running
 one finishes); a trial killed mid-way is drawn again on the next ``advance`` (the sampler is
-seeded by the count of trials done). An arm whose trials are all done is evaluated once (its
+seeded by the count of trials done); one the tuner failed (a node that stopped answering) is
+replaced by one more. An arm whose trials are all complete is evaluated once (its
 best and its baseline on every train and test sequence, the tuner's final evaluation) and its
 results are copied into the campaign.
 """
@@ -204,11 +205,12 @@ def journal(name: str, arm: str) -> Path:
     return _dir(name) / f'{arm}.journal'
 
 
-def arm_config(name: str, proto: dict, arm: str, bags: dict[str, Path]) -> dict:
+def arm_config(name: str, proto: dict, arm: str, bags: dict[str, Path], trials: int) -> dict:
+    """The arm's ``lidartune tune`` config; ``trials``: its ``study.n_trials``."""
     spec = proto['arms'][arm]
     sampler = {'type': 'tpe', 'seed': int(spec.get('seed', proto['seed'])),
                'n_startup_trials': int(proto.get('n_startup_trials', 8))}
-    return {'study': {'name': f'{name}_{arm}', 'n_trials': int(spec['trials']),
+    return {'study': {'name': f'{name}_{arm}', 'n_trials': trials,
                       'sampler': sampler,
                       'pruner': spec.get('pruner', proto.get('pruner', {'type': 'none'})),
                       'max_consecutive_fails': 0,
@@ -252,9 +254,22 @@ def repair(study: optuna.Study | None) -> int:
     return len(killed)
 
 
-def counted(study: optuna.Study | None) -> int:
-    from lidartune_ros.tuning.workers import counted_trials
-    return 0 if study is None else counted_trials(study.get_trials(deepcopy=False))
+def complete(study: optuna.Study | None) -> int:
+    """Trials with a value (complete or pruned)."""
+    return 0 if study is None else len(study.get_trials(
+        deepcopy=False, states=(optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)))
+
+
+def n_trials(study: optuna.Study | None, trials: int) -> int:
+    """The study's ``n_trials`` for ``trials`` complete ones: each trial the tuner failed (a
+    node that stopped answering or did not come up) counts toward ``n_trials``, so one more
+    is asked for it."""
+    from lidartune_ros.tuning.workers import COUNTED, counted_trials
+    if study is None:
+        return trials
+    every = study.get_trials(deepcopy=False)
+    failed = counted_trials(every) - sum(t.state in COUNTED for t in every)
+    return trials + failed
 
 
 def state(name: str) -> dict:
@@ -324,13 +339,15 @@ def advance(name: str, budget_min: float, workers: int = 1) -> None:
         run_dir = CACHE / name / 'runs' / arm
         run_dir.mkdir(parents=True, exist_ok=True)
         config = run_dir / 'config.yaml'
-        config.write_text(yaml.safe_dump(arm_config(name, proto, arm, bags), sort_keys=False))
+        asked = n_trials(load(name, arm), int(proto['arms'][arm]['trials']))
+        config.write_text(yaml.safe_dump(arm_config(name, proto, arm, bags, asked),
+                                         sort_keys=False))
         cmd = [str(Path(sys.executable).parent / 'lidartune'), 'tune', str(config),
                '--out', str(run_dir), '--storage', f'journal:///{journal(name, arm)}',
                '--timeout-min', f'{max(left, 0.01):.2f}', '--workers', str(workers)]
         if data_only_changed(name, arm, config):  # the bags checked above, with a tolerance
             cmd.append('--force-resume')
-        print(f'{arm}: {counted(load(name, arm))}/{proto["arms"][arm]["trials"]} trials, '
+        print(f'{arm}: {complete(load(name, arm))}/{proto["arms"][arm]["trials"]} trials, '
               f'{left:.0f} min left', flush=True)
         start = time.monotonic()
         proc = subprocess.Popen(cmd, stdout=open(run_dir / 'tune.log', 'ab'),
@@ -346,7 +363,7 @@ def advance(name: str, budget_min: float, workers: int = 1) -> None:
         if code != 0:
             raise CampaignError(f'{arm}: lidartune tune exited {code}; see {run_dir}/tune.log')
         summary = json.loads((run_dir / 'summary.json').read_text())
-        if counted(load(name, arm)) >= int(proto['arms'][arm]['trials']) and \
+        if complete(load(name, arm)) >= int(proto['arms'][arm]['trials']) and \
                 summary.get('evaluated', True):
             keep = results_dir(name, arm)
             keep.mkdir(parents=True, exist_ok=True)
@@ -361,9 +378,7 @@ def status(name: str) -> dict:
     arms = {}
     for arm, spec in proto['arms'].items():
         study = load(name, arm)
-        done = 0 if study is None else sum(
-            t.state in (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
-            for t in study.get_trials(deepcopy=False))
+        done = complete(study)
         ran = 0.0 if study is None else sum(  # the trials of a run still going, too
             (t.datetime_complete - t.datetime_start).total_seconds()
             for t in study.get_trials(deepcopy=False) if t.datetime_complete and t.datetime_start)

@@ -122,3 +122,23 @@ def test_tune_timeout_starts_no_trial_after_it_and_writes_the_outputs(tmp_path, 
     assert len(study.trials) > len(states)
     bad = cli('tune', str(config), '--out', str(out), '--timeout-min', '-1')
     assert bad.returncode == 2 and bad.stderr.strip().count('\n') == 0, bad.stderr
+
+
+def test_an_arm_asks_one_more_trial_for_each_the_tuner_failed(tmp_path):
+    sys.path.insert(0, str(CAMPAIGN.parent))
+    from campaign import complete, n_trials
+    study = optuna.create_study()
+    space = {'x': optuna.distributions.FloatDistribution(0.0, 1.0)}
+    reasons = {'complete': None, 'timed out': 'node stopped publishing odometry',
+               'interrupted': 'interrupted', 'stale': None, 'running': None}
+    for kind, reason in reasons.items():
+        trial = study.ask(space)
+        if reason:
+            trial.set_user_attr('fail_reason', reason)
+        if kind == 'complete':
+            study.tell(trial, 1.0)
+        elif kind != 'running':
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+    assert complete(study) == 1
+    assert n_trials(study, 5) == 6  # the timed-out one only: the others are drawn again
+    assert n_trials(None, 5) == 5
