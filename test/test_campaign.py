@@ -58,7 +58,7 @@ def test_a_campaign_stopped_by_its_budget_resumes_to_the_same_trials(tmp_path):
     # over before its first trial ends (a warm-up advance makes the bags)
     assert campaign(tmp_path, 'advance', 'stepped', '--budget-min', '0.001').returncode == 0
     stops = []
-    for _ in range(10):  # an advance on a busy machine may spend its budget before a trial
+    for _ in range(30):  # an advance on a busy machine may spend its budget before a trial
         step = campaign(tmp_path, 'advance', 'stepped', '--budget-min', '0.02')
         assert step.returncode == 0, step.stderr
         stops.append(json.loads(campaign(tmp_path, 'status', 'stepped', '--json').stdout)
@@ -66,7 +66,7 @@ def test_a_campaign_stopped_by_its_budget_resumes_to_the_same_trials(tmp_path):
         if stops[-1]['evaluated']:
             break
     assert stops[0]['complete'] < 3  # it did stop before the end
-    assert stops[-1]['evaluated']
+    assert stops[-1]['evaluated'], stops
     stepped, whole = trials(tmp_path, 'stepped'), trials(tmp_path, 'whole')
     assert [params for params, _ in stepped] == [params for params, _ in whole]
     # the same parameters replayed in other processes score alike to rounding, not bit for
