@@ -18,8 +18,8 @@ An arm is one study: train on the protocol's train sequences (with ``copies`` au
 each), ``trials`` trials, trial 0 the node's defaults (the baseline); an arm's own ``seed`` and
 ``pruner`` override the protocol's. ``advance`` runs the arms
 in order with ``lidartune tune --timeout-min`` (no trial starts after the budget; the running
-one finishes); a trial killed mid-way is drawn again on the next ``advance`` (the sampler is
-seeded by the count of trials done); one the tuner failed (a node that stopped answering) is
+one finishes); a trial killed mid-way is drawn again on the next ``advance`` (with one worker
+the sampler is seeded by the count of trials done: the same values); one the tuner failed (a node that stopped answering) is
 replaced by one more. An arm whose trials are all complete is evaluated once (its
 best and its baseline on every train and test sequence, the tuner's final evaluation) and its
 results are copied into the campaign.
