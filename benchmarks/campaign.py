@@ -16,13 +16,13 @@ before any trial when a bag's sweeps differ from their fingerprints (:func:`bag_
 
 An arm is one study: train on the protocol's train sequences (with ``copies`` augmented copies
 each), ``trials`` trials, trial 0 the node's defaults (the baseline); an arm's own ``seed`` and
-``pruner`` override the protocol's. ``advance`` runs the arms
-in order with ``lidartune tune --timeout-min`` (no trial starts after the budget; the running
-one finishes); a trial killed mid-way is drawn again on the next ``advance`` (with one worker
-the sampler is seeded by the count of trials done: the same values); one the tuner failed (a node that stopped answering) is
-replaced by one more. An arm whose trials are all complete is evaluated once (its
-best and its baseline on every train and test sequence, the tuner's final evaluation) and its
-results are copied into the campaign.
+``pruner`` override the protocol's. ``advance`` runs the arms in order with ``lidartune tune
+--timeout-min`` (no trial starts after the budget; the running one finishes); a trial killed
+mid-way is drawn again on the next ``advance`` (with one worker the sampler is seeded by the
+count of trials done: the same values); one the tuner failed (a node that stopped answering) is
+replaced by one more. An arm whose trials are all complete is evaluated once (its best and its
+baseline on every train and test sequence, the tuner's final evaluation) and its results are
+copied into the campaign.
 """
 
 import argparse
@@ -463,7 +463,8 @@ def main() -> int:
     p.add_argument('name')
     p.add_argument('--budget-min', type=float, required=True)
     p.add_argument('--workers', type=int, default=1,
-                   help='tuner processes, a node each (two on an otherwise idle 2-core host)')
+                   help='tuner processes, a node each; with augmented copies one tuner and '
+                   'its node already keep two cores busy')
     p = sub.add_parser('status', help='per arm: trials done, evaluated, wall time')
     p.add_argument('name')
     p.add_argument('--json', action='store_true')
