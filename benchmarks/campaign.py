@@ -27,6 +27,7 @@ copied into the campaign.
 
 import argparse
 import hashlib
+import io
 import json
 import os
 import shutil
@@ -34,6 +35,7 @@ import signal
 import subprocess
 import sys
 import tarfile
+import tempfile
 import time
 from pathlib import Path
 
@@ -95,20 +97,26 @@ def init(name: str, protocol_file: Path) -> None:
 
 # -- data ---------------------------------------------------------------------------------
 def generator(commit: str) -> Path:
-    """The ``lidartune_ros`` package of ``commit``, unpacked once into the cache."""
+    """The ``lidartune_ros`` package of ``commit``, unpacked once into the cache.
+
+    Unpacked beside its place and renamed into it, so campaigns started together that share
+    a generator never see a half-unpacked one.
+    """
     where = CACHE / 'generators' / commit
     if not (where / 'lidartune_ros').is_dir():
-        where.mkdir(parents=True, exist_ok=True)
         archive = subprocess.run(['git', '-C', str(ROOT), 'archive', commit, 'lidartune_ros'],
                                  capture_output=True)
         if archive.returncode:
             raise CampaignError(f'generator commit {commit} is not in this repository: '
                                 f'{archive.stderr.decode().strip()}')
-        tmp = where / 'archive.tar'
-        tmp.write_bytes(archive.stdout)
-        with tarfile.open(tmp) as tar:
-            tar.extractall(where, filter='data')
-        tmp.unlink()
+        where.parent.mkdir(parents=True, exist_ok=True)
+        unpacked = Path(tempfile.mkdtemp(prefix=f'.{commit}.', dir=where.parent))
+        with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
+            tar.extractall(unpacked, filter='data')
+        try:
+            unpacked.rename(where)
+        except OSError:  # another campaign unpacked it first
+            shutil.rmtree(unpacked)
     return where
 
 

@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import optuna
@@ -142,3 +143,14 @@ def test_an_arm_asks_one_more_trial_for_each_the_tuner_failed(tmp_path):
     assert complete(study) == 1
     assert n_trials(study, 5) == 6  # the timed-out one only: the others are drawn again
     assert n_trials(None, 5) == 5
+
+
+def test_campaigns_started_together_share_one_whole_generator(tmp_path, monkeypatch):
+    sys.path.insert(0, str(CAMPAIGN.parent))
+    import campaign as module
+    monkeypatch.setattr(module, 'CACHE', tmp_path)
+    with ThreadPoolExecutor(4) as pool:
+        places = list(pool.map(lambda _: module.generator('HEAD'), range(4)))
+    assert len(set(places)) == 1
+    assert (places[0] / 'lidartune_ros' / 'simulate').is_dir()
+    assert [p.name for p in (tmp_path / 'generators').iterdir()] == ['HEAD']
