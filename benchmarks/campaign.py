@@ -403,6 +403,7 @@ def status(name: str) -> dict:
 
 
 def _rows(name: str, arm: str) -> dict[str, tuple[float, float]]:
+    """Per sequence of the protocol, its error with the defaults and with the tuned set."""
     summary = json.loads((results_dir(name, arm) / 'summary.json').read_text())
     return {row[0]: (row[2], row[3]) for row in summary['rows']}
 
@@ -426,11 +427,9 @@ def table(name: str) -> str:
     for arm in evaluated:
         rows = _rows(name, arm)
         if base is None:
-            base = {s: rows[f'kitti{s}' if f'kitti{s}' in rows else s][0] for s in seqs
-                    if (f'kitti{s}' in rows or s in rows)}
+            base = {s: rows[s][0] for s in seqs if s in rows}
             lines.append(_line('baseline', seqs, base, None, proto, None))
-        best = {s: rows[f'kitti{s}' if f'kitti{s}' in rows else s][1] for s in seqs
-                if (f'kitti{s}' in rows or s in rows)}
+        best = {s: rows[s][1] for s in seqs if s in rows}
         lines.append(_line(arm, seqs, best, base, proto, st['arms'][arm]['wall_s']))
     for arm in st['arms']:
         if arm not in evaluated:
