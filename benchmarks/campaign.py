@@ -115,8 +115,10 @@ def generator(commit: str) -> Path:
             tar.extractall(unpacked, filter='data')
         try:
             unpacked.rename(where)
-        except OSError:  # another campaign unpacked it first
+        except OSError:  # another campaign unpacked it first, or a real failure
             shutil.rmtree(unpacked)
+            if not (where / 'lidartune_ros').is_dir():
+                raise
     return where
 
 
