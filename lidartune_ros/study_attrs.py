@@ -26,3 +26,13 @@ REUSED = 'reused_runs'       # runs taken from an interrupted trial of the same 
 def seq_attr(name: str) -> str:
     """The attribute holding a trial's score on run ``name``."""
     return f'{SEQ_PREFIX}{name}'
+
+
+# what a FAIL without a reason of ours means: its worker (or the machine) stopped mid-trial,
+# and the trial was failed as stale or by `campaign.py advance`; it is drawn again
+LOST = 'its process stopped mid-trial (killed or lost); drawn again'
+
+
+def fail_reason(user_attrs: dict) -> str:
+    """Why a FAIL trial failed, from its ``user_attrs``."""
+    return user_attrs.get(FAIL_REASON) or LOST

@@ -175,3 +175,21 @@ def test_names_reach_the_tables_as_text(study_out):
     cells = re.findall(r'<td>([^<]*)</td>', page.split('class="results"')[1].split('</table>')[0])
     assert 'a|b&lt;script&gt;x&lt;/script&gt;' in cells and len(cells) == 4 * 5  # 2 rows, 2 means
     assert '<script>x' not in page and 'died | &lt;b&gt;badly&lt;/b&gt;' in page
+
+
+def test_a_trial_lost_mid_way_is_a_fail_with_a_reason(study_out):
+    """A FAIL left by a killed worker (no reason of ours) says so in trials.csv and the page."""
+    import csv
+
+    from lidartune_ros.report.outputs import write_trials_csv
+    from lidartune_ros.study_attrs import LOST
+    out, study = study_out
+    lost = study.ask()
+    lost.suggest_float('mapping.voxel_size', 0.2, 2.0)
+    study._storage.set_trial_state_values(lost._trial_id, optuna.trial.TrialState.FAIL)
+    write_trials_csv(out / 'trials.csv', study)
+    reasons = {int(r['number']): r['fail_reason'] for r in csv.DictReader(open(out / 'trials.csv'))
+               if r['state'] == 'FAIL'}
+    assert reasons[lost.number] == LOST and sorted(reasons.values()) == sorted([LOST, 'node died'])
+    page = write_report(out, study).read_text()
+    assert f'1 x {LOST}' in page and '1 x node died' in page

@@ -25,11 +25,11 @@ from lidartune_ros.report.outputs import INTERRUPTED, best_trial, summary_cells
 from lidartune_ros.study_attrs import (
     BASELINE,
     DEFINITION,
-    FAIL_REASON,
     LENGTHS,
     METRIC,
     SUMMARY,
     UNIT,
+    fail_reason,
 )
 
 _TEMPLATES = jinja2.Environment(loader=jinja2.PackageLoader('lidartune_ros.report'),
@@ -127,9 +127,8 @@ def write_report(out: Path, study: optuna.Study) -> Path:
     unit = attrs.get(UNIT) or (summary or {}).get('unit', '')
     label = f'{metric} [{unit}]' if unit else metric
     rows = summary['rows'] if summary else []
-    reasons = Counter(t.user_attrs.get(FAIL_REASON, 'pruned' if t.state.name == 'PRUNED'
-                                       else '') for t in study.trials
-                      if t.state.name in ('FAIL', 'PRUNED'))
+    reasons = Counter(fail_reason(t.user_attrs) if t.state.name == 'FAIL' else 'pruned'
+                      for t in study.trials if t.state.name in ('FAIL', 'PRUNED'))
     note = ('No final evaluation yet (the study runs, or stopped before one): the figures '
             'show the trials so far.' if summary is None else
             INTERRUPTED if not summary.get('evaluated', True) else None)

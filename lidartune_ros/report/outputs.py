@@ -16,7 +16,7 @@ from lidartune_ros.atomic import atomic_open, write_atomic
 from lidartune_ros.data.trajectory import Trajectory, write_tum
 from lidartune_ros.errors import LidartuneError, one_line
 from lidartune_ros.storage_url import STORAGE_ENV, make_storage, mask_url, scrub, sqlite_url
-from lidartune_ros.study_attrs import FAIL_REASON, LENGTHS, METRIC, STEPS, TARGET_NODE, UNIT
+from lidartune_ros.study_attrs import LENGTHS, METRIC, STEPS, TARGET_NODE, UNIT, fail_reason
 
 STUDY_REF = 'study.json'  # OUT/study.json: which study, in which storage (masked)
 
@@ -104,7 +104,7 @@ def write_trials_csv(path: Path, study: optuna.Study) -> None:
             value = '' if t.values is None else ';'.join(str(v) for v in t.values)
             writer.writerow([t.number, t.state.name, value,
                              *(t.params.get(n, '') for n in names), duration,
-                             t.user_attrs.get(FAIL_REASON, '')])
+                             fail_reason(t.user_attrs) if t.state.name == 'FAIL' else ''])
 
 
 Row = tuple[str, str, float | None, float | None]  # sequence, split, baseline, tuned (None: FAIL)
