@@ -410,9 +410,9 @@ def _rows(name: str, arm: str) -> dict[str, tuple[float, float]]:
     return {row[0]: (row[2], row[3]) for row in summary['rows']}
 
 
-def _mean(values: list) -> float:
-    finite = [v for v in values if v is not None]
-    return sum(finite) / len(finite) if finite else float('nan')
+def _mean(values: list) -> float | None:
+    """The plain mean; None when a sequence FAILed (a mean without it would flatter the arm)."""
+    return None if not values or None in values else sum(values) / len(values)
 
 
 def table(name: str) -> str:
@@ -448,18 +448,29 @@ def table(name: str) -> str:
 
 def _line(arm: str, seqs: list[str], values: dict, base: dict | None, proto: dict,
           wall_s: float | None) -> str:
-    cells = [f'{values[s]:.2f}' if values.get(s) is not None else 'FAIL' for s in seqs]
+    cells = [_cell(values.get(s)) for s in seqs]
     train = _mean([values.get(s) for s in proto['train']])
     test = _mean([values.get(s) for s in proto['test']])
     if base is None:
-        return f'| {arm} | {" | ".join(cells)} | {train:.2f} | {test:.2f} | | | | |'
-    b_train = _mean([base.get(s) for s in proto['train']])
-    b_test = _mean([base.get(s) for s in proto['test']])
-    d_train, d_test = train - b_train, test - b_test
-    return (f'| {arm} | {" | ".join(cells)} | {train:.2f} | {test:.2f} | '
-            f'{d_train:+.2f} ({100 * d_train / b_train:+.1f} %) | '
-            f'{d_test:+.2f} ({100 * d_test / b_test:+.1f} %) | {d_test - d_train:+.2f} | '
-            f'{(wall_s or 0) / 3600:.1f} h |')
+        return f'| {arm} | {" | ".join(cells)} | {_cell(train)} | {_cell(test)} | | | | |'
+    d_train = _change(train, _mean([base.get(s) for s in proto['train']]))
+    d_test = _change(test, _mean([base.get(s) for s in proto['test']]))
+    gap = '' if d_train is None or d_test is None else f'{d_test[0] - d_train[0]:+.2f}'
+    changes = ' | '.join('' if d is None else f'{d[0]:+.2f} ({d[1]:+.1f} %)'
+                         for d in (d_train, d_test))
+    return (f'| {arm} | {" | ".join(cells)} | {_cell(train)} | {_cell(test)} | {changes} | '
+            f'{gap} | {(wall_s or 0) / 3600:.1f} h |')
+
+
+def _cell(value: float | None) -> str:
+    return 'FAIL' if value is None else f'{value:.2f}'
+
+
+def _change(value: float | None, base: float | None) -> tuple[float, float] | None:
+    """The change in points and relative [%]; None where either side FAILed."""
+    if value is None or base is None:
+        return None
+    return value - base, 100 * (value - base) / base
 
 
 def main() -> int:

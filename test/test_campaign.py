@@ -154,3 +154,16 @@ def test_campaigns_started_together_share_one_whole_generator(tmp_path, monkeypa
     assert len(set(places)) == 1
     assert (places[0] / 'lidartune_ros' / 'simulate').is_dir()
     assert [p.name for p in (tmp_path / 'generators').iterdir()] == ['HEAD']
+
+
+def test_an_arm_that_failed_a_sequence_has_no_average_over_the_rest():
+    sys.path.insert(0, str(CAMPAIGN.parent))
+    from campaign import _line
+    proto = {'train': ['a', 'b'], 'test': ['c', 'd']}
+    base = {'a': 2.0, 'b': 4.0, 'c': 2.0, 'd': 2.0}
+    line = _line('tuned', ['a', 'b', 'c', 'd'], {'a': 1.0, 'b': 2.0, 'c': None, 'd': 1.0},
+                 base, proto, 3600.0)
+    cells = [c.strip() for c in line.strip('|').split('|')]
+    # sequences, train and test averages, train and test changes, gap, wall
+    assert cells[1:] == ['1.00', '2.00', 'FAIL', '1.00', '1.50', 'FAIL',
+                         '-1.50 (-50.0 %)', '', '', '1.0 h']
