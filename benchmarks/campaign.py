@@ -410,7 +410,7 @@ def _rows(name: str, arm: str) -> dict[str, tuple[float, float]]:
     return {row[0]: (row[2], row[3]) for row in summary['rows']}
 
 
-def _mean(values: list) -> float | None:
+def _mean(values: list[float | None]) -> float | None:
     """The plain mean; None when a sequence FAILed (a mean without it would flatter the arm)."""
     return None if not values or None in values else sum(values) / len(values)
 

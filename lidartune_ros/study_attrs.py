@@ -28,8 +28,8 @@ def seq_attr(name: str) -> str:
     return f'{SEQ_PREFIX}{name}'
 
 
-# what a FAIL without a reason of ours means: its worker (or the machine) stopped mid-trial,
-# and the trial was failed as stale or by `campaign.py advance`; it is drawn again
+# a FAIL without a reason of ours: its worker (or the machine) stopped mid-trial and the trial
+# was failed as stale; it is drawn again
 LOST = 'its process stopped mid-trial (killed or lost); drawn again'
 
 
